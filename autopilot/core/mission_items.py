@@ -30,6 +30,11 @@ and the global frames 0, 3, 5, 6, which other planners (Mission Planner, hand-wr
 files) put on every line; for these items the frame carries no meaning. Local frames, body
 frames and terrain frames are refused with UNSUPPORTED_FRAME. A NaN anywhere it is read is
 refused as that parameter; `current` and `autocontinue` must be 0 or 1 (MAV_MISSION_INVALID).
+
+Before any of that, every field must fit its MISSION_ITEM_INT wire type (`WIRE_RANGES`: seq and
+command uint16, frame uint8, x and y int32, params and z float32), whichever way the item came
+in (the float MISSION_ITEM, a stored mission.json): an item that does not could never be sent
+back, nor hashed into the mission's opaque id.
 """
 
 from __future__ import annotations
@@ -99,6 +104,29 @@ MM_PER_M = 1000.0
 MISSION_CAPACITY = 512
 """Most items a stored mission may hold (a MISSION_COUNT above it gets NO_SPACE)."""
 
+_INT32 = (-(2**31), 2**31 - 1)
+_FLOAT32_MAX = 3.4028234663852886e38
+
+WIRE_RANGES: dict[str, tuple[int, int, MissionResult]] = {
+    "seq": (0, 2**16 - 1, MissionResult.INVALID_SEQUENCE),
+    "frame": (0, 2**8 - 1, MissionResult.UNSUPPORTED_FRAME),
+    "command": (0, 2**16 - 1, MissionResult.UNSUPPORTED),
+    "current": (0, 2**8 - 1, MissionResult.INVALID),
+    "autocontinue": (0, 2**8 - 1, MissionResult.INVALID),
+    "x": (*_INT32, MissionResult.INVALID_PARAM5_X),
+    "y": (*_INT32, MissionResult.INVALID_PARAM6_Y),
+}
+"""MissionItem's integer fields: MISSION_ITEM_INT's range, and the refusal outside it."""
+
+FLOAT_FIELDS: dict[str, MissionResult] = {
+    "param1": MissionResult.INVALID_PARAM1,
+    "param2": MissionResult.INVALID_PARAM2,
+    "param3": MissionResult.INVALID_PARAM3,
+    "param4": MissionResult.INVALID_PARAM4,
+    "z": MissionResult.INVALID_PARAM7,
+}
+"""MissionItem's float32 fields and the refusal of a finite value beyond float32's range."""
+
 
 @dataclass(frozen=True, slots=True)
 class MissionLimits:
@@ -118,6 +146,14 @@ class MissionLimits:
     max_climb_rate_m_s: float = 1.0
     max_speed_m_s: float = 2.0
 
+    @classmethod
+    def from_params(cls, value: Callable[[str], float | None]) -> MissionLimits:
+        """The limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: default)."""
+        default = cls()
+        depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
+        return cls(max_depth_m=default.max_depth_m if depth is None else depth,
+                   max_angle_deg=default.max_angle_deg if angle is None else angle)
+
 
 @dataclass(frozen=True, slots=True)
 class ItemCheck:
@@ -133,6 +169,19 @@ class ItemCheck:
 
 
 _OK = ItemCheck(MissionResult.ACCEPTED)
+
+
+def check_wire_ranges(item: MissionItem) -> ItemCheck:
+    """ACCEPTED when every field of `item` fits its MISSION_ITEM_INT wire type."""
+    for name, (low, high, result) in WIRE_RANGES.items():
+        value = getattr(item, name)
+        if not low <= value <= high:
+            return ItemCheck(result, f"item {item.seq}: {name} {value} outside {low}..{high}")
+    for name, result in FLOAT_FIELDS.items():
+        value = getattr(item, name)
+        if math.isfinite(value) and abs(value) > _FLOAT32_MAX:
+            return ItemCheck(result, f"item {item.seq}: {name} {value:g} beyond float32")
+    return _OK
 
 
 def _in(value: float, low: float, high: float) -> bool:
@@ -266,6 +315,9 @@ def check_item(item: MissionItem, count: int, limits: MissionLimits) -> ItemChec
     Returns:
         ACCEPTED, or the MAV_MISSION_RESULT a ground station expects and a readable reason.
     """
+    wire = check_wire_ranges(item)
+    if not wire.accepted:
+        return wire
     rule = _RULES.get(item.command)
     if rule is None:
         return ItemCheck(MissionResult.UNSUPPORTED,
@@ -279,3 +331,20 @@ def check_item(item: MissionItem, count: int, limits: MissionLimits) -> ItemChec
         return ItemCheck(MissionResult.INVALID,
                          f"item {item.seq}: current and autocontinue must be 0 or 1")
     return checker(item, limits, count)
+
+
+def check_mission(items: tuple[MissionItem, ...], limits: MissionLimits) -> ItemCheck:
+    """Decide whether `items` may be stored as a whole mission (a mission read from a file
+    gets the same checks as one uploaded item by item): at most MISSION_CAPACITY items, each
+    item's seq its index, every item accepted by `check_item`."""
+    if len(items) > MISSION_CAPACITY:
+        return ItemCheck(MissionResult.NO_SPACE,
+                         f"mission of {len(items)} items: at most {MISSION_CAPACITY}")
+    for index, item in enumerate(items):
+        if item.seq != index:
+            return ItemCheck(MissionResult.INVALID_SEQUENCE,
+                             f"item {index}: seq {item.seq} out of order")
+        check = check_item(item, len(items), limits)
+        if not check.accepted:
+            return check
+    return _OK

@@ -24,6 +24,12 @@ HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()`, MISSION_ITEM_REAC
 parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE go out at once when the
 mode or the armed state changes, MISSION_CURRENT when the current item or the mission does.
 
+Isolation: every handler, every periodic step of `poll`, every telemetry builder and every
+frame packed runs through `gcs.faults.FaultLog.guard`, so an exception in one service drops
+only what it was doing: the heartbeat and the other services go on. Each distinct fault is
+broadcast once as a STATUSTEXT (ERROR) and handed to the runtime by `fault_reports()` (first
+occurrence with its exception, then a count at most once a minute) for the log.
+
 `data_to_send()` returns one entry per MAVLink frame (one UDP datagram each). An event such
 as `RebootRequested` is returned by `events()` only after `data_to_send()` has handed out the
 COMMAND_ACK that answered it, so the runtime acknowledges before it acts.
@@ -34,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -46,6 +53,7 @@ from autopilot.model.frames import quaternion_to_euler
 from autopilot.protocol.gcs import telemetry
 from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, CommandService
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
+from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs.ftp_refusal import ftp_reply
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
@@ -54,7 +62,7 @@ from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import StreamSchedule
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 
-__all__ = ["ChannelStats", "EndpointEvent", "GcsEndpoint", "VehicleIdentity"]
+__all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
 
 _STATUSTEXT_ID_MODULO = 0xFFFF
 _POSITION_IGNORE_Z = mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE
@@ -117,6 +125,8 @@ class GcsEndpoint:
         self._tlog: list[tuple[float, bytes]] = []
         self._held_events: list[EndpointEvent] = []
         self._ready_events: list[EndpointEvent] = []
+        self._faults = FaultLog()
+        self._fault_reports: list[FaultReport] = []
         self._statustext_id = 0
         self._last_mode: tuple[Mode, bool] | None = None
         self._last_mission: tuple[int, int] | None = None
@@ -198,7 +208,8 @@ class GcsEndpoint:
         if not self._addressed_to_us(message):
             state.stats = replace(state.stats, not_for_us=state.stats.not_for_us + 1)
             return
-        handler(self, partner, message, now)
+        self._faults.guard(f"{message.get_type()} handler",
+                           lambda: handler(self, partner, message, now), None, now)
 
     def _addressed_to_us(self, message: Any) -> bool:
         system = getattr(message, "target_system", getattr(message, "target", 0))
@@ -213,17 +224,18 @@ class GcsEndpoint:
     def poll(self, now: float) -> None:
         """Send what is due at `now`: heartbeats, telemetry, STATUSTEXT, protocol timers."""
         self._now = now
-        status = self._vehicle.status()
-        snapshot = self._snapshot(status)
-        for text in self._vehicle.drain_messages():
-            for message in self._statustexts(text):
-                self._outbox.broadcast(message)
-        for seq in self._vehicle.drain_items_reached():
-            self._outbox.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
-        self._send_changes(snapshot)
-        self._commands.poll(now)
-        self._params.poll(now)
-        self._missions.poll(now)
+        snapshot = self._snapshot(self._vehicle.status())
+        steps: tuple[tuple[str, Callable[[], None]], ...] = (
+            ("STATUSTEXT queue", self._send_statustexts),
+            ("MISSION_ITEM_REACHED queue", self._send_items_reached),
+            ("change reports", lambda: self._send_changes(snapshot)),
+            ("command timers", lambda: self._commands.poll(now)),
+            ("parameter timers", lambda: self._params.poll(now)),
+            ("mission timers", lambda: self._missions.poll(now)),
+        )
+        for where, step in steps:
+            self._faults.guard(where, step, None, now)
+        self._faults.poll(now)
         self._flush(now)
         self._send_streams(snapshot, now)
 
@@ -247,6 +259,11 @@ class GcsEndpoint:
         """Every frame received (decoded) and sent, with the `now` it happened at, drained."""
         records, self._tlog = self._tlog, []
         return records
+
+    def fault_reports(self) -> list[FaultReport]:
+        """Exceptions caught in the services, for the log (see `gcs.faults`), drained."""
+        reports, self._fault_reports = self._fault_reports, []
+        return reports
 
     def events(self) -> list[EndpointEvent]:
         """Requests for the runtime whose answers have been handed out, drained."""
@@ -273,24 +290,21 @@ class GcsEndpoint:
             raise LocalLinkError(f"unknown channel {channel!r}") from None
 
     def _snapshot(self, status: VehicleStatus) -> telemetry.Snapshot:
+        mission_total, mission_id = self._faults.guard("mission id", lambda: (
+            len(self._vehicle.mission_items()), self._missions.mission_id()), (0, 0), self._now)
         intended = self._context.intended_mode
         return telemetry.Snapshot(
             status=status,
             boot_s=self._now - self._boot_s,
-            mission_total=len(self._vehicle.mission_items()),
-            mission_id=self._missions.mission_id(),
+            mission_total=mission_total,
+            mission_id=mission_id,
             intended_mode=status.mode if intended is None else intended,
         )
 
     def _limits(self) -> MissionLimits:
         params = self._vehicle.params
-        limits = MissionLimits()
-        depth = params.value("MAX_DEPTH") if params.index_of("MAX_DEPTH") is not None else None
-        angle = params.value("ANGLE_MAX") if params.index_of("ANGLE_MAX") is not None else None
-        return MissionLimits(
-            max_depth_m=limits.max_depth_m if depth is None else depth,
-            max_angle_deg=limits.max_angle_deg if angle is None else angle,
-        )
+        return MissionLimits.from_params(
+            lambda name: params.value(name) if params.index_of(name) is not None else None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:
         self._statustext_id = self._statustext_id % _STATUSTEXT_ID_MODULO + 1
@@ -299,6 +313,15 @@ class GcsEndpoint:
     def _notify(self, partner: Partner, text: StatusText) -> None:
         for message in self._statustexts(text):
             self._outbox.reply(partner, message)
+
+    def _send_statustexts(self) -> None:
+        for text in self._vehicle.drain_messages():
+            for message in self._statustexts(text):
+                self._outbox.broadcast(message)
+
+    def _send_items_reached(self) -> None:
+        for seq in self._vehicle.drain_items_reached():
+            self._outbox.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
 
     def _send_changes(self, snapshot: telemetry.Snapshot) -> None:
         status = snapshot.status
@@ -317,10 +340,24 @@ class GcsEndpoint:
         for channel, state in self._channels.items():
             for msg_id in state.schedule.due(now):
                 if msg_id not in built:
-                    built[msg_id] = telemetry.BUILDERS[msg_id](snapshot)
-                self._send_frame(channel, state, built[msg_id], now)
+                    builder = telemetry.BUILDERS[msg_id]
+                    built[msg_id] = self._faults.guard(
+                        f"{builder.__name__} stream", partial(builder, snapshot), None, now)
+                if built[msg_id] is not None:
+                    self._send_frame(channel, state, built[msg_id], now)
 
     def _flush(self, now: float) -> None:
+        self._send_outbox(now)
+        for report in self._faults.drain():
+            if report.first:
+                for message in self._statustexts(StatusText(
+                        Severity.ERROR, f"internal error in {report.where}, logged")):
+                    self._outbox.broadcast(message)
+            self._fault_reports.append(report)
+        self._send_outbox(now)
+        self._held_events += self._commands.drain_events()
+
+    def _send_outbox(self, now: float) -> None:
         for outgoing in self._outbox.drain():
             if outgoing.channel is None:
                 for channel, state in self._channels.items():
@@ -328,10 +365,12 @@ class GcsEndpoint:
             elif outgoing.channel in self._channels:
                 self._send_frame(outgoing.channel, self._channels[outgoing.channel],
                                  outgoing.message, now)
-        self._held_events += self._commands.drain_events()
 
     def _send_frame(self, channel: Hashable, state: _Channel, message: Any, now: float) -> None:
-        frame = state.codec.pack(message)
+        frame = self._faults.guard(f"{message.get_type()} packing",
+                                   lambda: state.codec.pack(message), None, now)
+        if frame is None:
+            return
         state.stats = replace(state.stats, messages_out=state.stats.messages_out + 1)
         self._frames.append((channel, frame))
         self._tlog.append((now, frame))

@@ -31,8 +31,9 @@ every descriptor by hand, and could not be exercised by an in-process test.
 
 An exception escaping the core in the serial callback is a bug: it is logged and the daemon
 stops with exit status 1 without sending HOLD, so the MCU's 500 ms watchdog surfaces the
-vehicle. An exception from the ground-station side is logged and that input dropped; the
-vehicle keeps flying.
+vehicle. An exception from the ground-station side is caught at the endpoint's service
+boundary (or, as a last resort, around the endpoint call), that input dropped, and logged once
+with its traceback and then as a count (`gcs.faults`); the vehicle keeps flying and talking.
 """
 
 from __future__ import annotations
@@ -51,7 +52,9 @@ from importlib import metadata
 from pathlib import Path
 
 from autopilot.core.autopilot import Autopilot, TickRecord
+from autopilot.core.mission_items import MissionLimits, check_mission
 from autopilot.core.params import ParamStore, default_param_specs
+from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.gcs.events import (
     RebootRequested,
@@ -59,6 +62,7 @@ from autopilot.protocol.gcs.events import (
     StorageWriteRequested,
     SystemTimeReceived,
 )
+from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
@@ -137,10 +141,15 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     items, messages = store.load_mission()
     notices += messages
     if items:
-        decision = autopilot.replace_mission(items)
-        if not decision.accepted:
-            notices += store.keep_refused_copy(store.mission_path, [decision.reason],
-                                               "no mission")
+        check = check_mission(items, MissionLimits.from_params(params.value))
+        refusal = None if check.accepted else check.reason
+        if refusal is None:
+            decision = autopilot.replace_mission(items)
+            refusal = None if decision.accepted else decision.reason
+        if refusal is not None:
+            notices += [StatusText(Severity.WARNING, f"stored mission refused: {refusal}"),
+                        store.move_aside(store.mission_path, refusal, "no mission",
+                                         tag="refused")]
     for notice in notices:
         autopilot.notify(notice)
     return autopilot
@@ -184,6 +193,7 @@ class Daemon:
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
         self._gcs_timer: asyncio.TimerHandle | None = None
+        self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
         self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
@@ -344,20 +354,15 @@ class Daemon:
 
     def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None:
         """A bounded slice of a partner's bytes, from the inbox."""
-        try:
-            self.endpoint.receive_data(channel, data, self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station input from %s dropped", channel)
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station input",
+                               lambda: self.endpoint.receive_data(channel, data, now), None, now)
         self._pump_gcs()
 
     def _on_gcs_timer(self) -> None:
         self._gcs_timer = None
-        try:
-            self.endpoint.poll(self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station endpoint poll failed")
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station poll", lambda: self.endpoint.poll(now), None, now)
         self._pump_gcs()
 
     def _pump_gcs(self) -> None:
@@ -368,6 +373,10 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        self._gcs_faults.poll(self._clock.now())
+        for report in self.endpoint.fault_reports() + self._gcs_faults.drain():
+            self.gcs_errors += report.count
+            _log_fault(report)
         for event in self.endpoint.events():
             if isinstance(event, RebootRequested):
                 logger.info("reboot requested by a ground station")
@@ -415,6 +424,16 @@ class Daemon:
                         summary.ticks, summary.late_ticks, summary.missed_ticks,
                         summary.p50_latency_s * 1e3, summary.p99_latency_s * 1e3,
                         summary.max_latency_s * 1e3)
+
+
+def _log_fault(report: FaultReport) -> None:
+    """A ground-station fault: the first time with its traceback, then counts."""
+    if report.first:
+        logger.error("%s failed, input dropped (repeats are counted): %s", report.where,
+                     report.error, exc_info=report.exception)
+    else:
+        logger.error("%s failed %d more times (%d in all): %s", report.where, report.count,
+                     report.total, report.error)
 
 
 async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:

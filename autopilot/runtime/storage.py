@@ -221,11 +221,19 @@ class DataStore:
             logger.info("%s does not exist yet: defaults used", path)
             return None
 
-    def _move_aside(self, path: Path, err: StoredFileError, what: str) -> StatusText:
-        aside = _free_name(path, "damaged", self._wall_clock())
+    def move_aside(self, path: Path, reason: str, what: str, tag: str = "damaged") -> StatusText:
+        """Rename `path` out of the way (`<name>.<tag>-<UTC time>`) and say so.
+
+        Args:
+            path: the stored file that cannot be used.
+            reason: why, for the log.
+            what: what happens instead (e.g. "no mission").
+            tag: "damaged" (does not parse) or "refused" (parses, but its content is refused).
+        """
+        aside = _free_name(path, tag, self._wall_clock())
         os.replace(path, aside)
-        logger.error("%s does not parse (%s): moved to %s, %s", path, err, aside.name, what)
-        return StatusText(Severity.ERROR, f"{path.name} damaged, moved aside: {what}")
+        logger.error("%s %s (%s): moved to %s, %s", path, tag, reason, aside.name, what)
+        return StatusText(Severity.ERROR, f"{path.name} {tag}, moved aside: {what}")
 
     def keep_refused_copy(self, path: Path, reasons: list[str], what: str) -> list[StatusText]:
         """Copy `path` aside because some of what it holds was refused, and say so.
@@ -265,7 +273,7 @@ class DataStore:
         try:
             values = decode_params(data)
         except StoredFileError as err:
-            return [self._move_aside(self.params_path, err, "defaults used")]
+            return [self.move_aside(self.params_path, str(err), "defaults used")]
         refusals = store.load(values)
         if refusals:
             return self.keep_refused_copy(self.params_path, refusals, "defaults used for those")
@@ -285,7 +293,7 @@ class DataStore:
         try:
             items = decode_mission(data)
         except StoredFileError as err:
-            return (), [self._move_aside(self.mission_path, err, "no mission")]
+            return (), [self.move_aside(self.mission_path, str(err), "no mission")]
         logger.info("loaded a mission of %d items from %s", len(items), self.mission_path)
         return items, []
 
