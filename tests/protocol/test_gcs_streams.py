@@ -215,6 +215,46 @@ def test_set_message_interval_refusals_are_denied(msg_id: int, interval_us: int)
     assert gcs.received("COMMAND_ACK")[0].result == apm.MAV_RESULT_DENIED
 
 
+@pytest.mark.parametrize("interval_us", [2.0**31, 1e12, math.inf, -math.inf, math.nan, -0.5,
+                                         0.5, 3.4e38])
+def test_interval_beyond_int32_or_not_a_number_is_denied_and_get_still_answers(
+        interval_us: float) -> None:
+    """Found by a probe: 2**31 us, 1e12 us and inf were accepted, after which
+    GET_MESSAGE_INTERVAL sent no MESSAGE_INTERVAL (int32 overflow) or, for inf, no ACK."""
+    gcs = FakeGcs("a")
+    h = Harness(gcs)
+    attitude = apm.MAVLINK_MSG_ID_ATTITUDE
+    h.send(gcs, _long(gcs, apm.MAV_CMD_SET_MESSAGE_INTERVAL, attitude, interval_us))
+    ack = gcs.received("COMMAND_ACK")[0]
+    assert (ack.command, ack.result) == (apm.MAV_CMD_SET_MESSAGE_INTERVAL, apm.MAV_RESULT_DENIED)
+    assert gcs.received("STATUSTEXT")[-1].text == "interval must be -1, 0 or 1..2147483647 us"
+    h.send(gcs, _long(gcs, apm.MAV_CMD_GET_MESSAGE_INTERVAL, attitude))
+    assert gcs.received("COMMAND_ACK")[-1].result == apm.MAV_RESULT_ACCEPTED
+    assert [m.interval_us for m in gcs.received("MESSAGE_INTERVAL")] == [200_000]  # unchanged
+    assert h.endpoint.fault_reports() == []
+
+
+def test_largest_interval_is_accepted_and_reported() -> None:
+    gcs = FakeGcs("a")
+    h = Harness(gcs)
+    largest = 2**31 - 128  # float32 param2 carries no larger value below 2**31
+    h.send(gcs, _long(gcs, apm.MAV_CMD_SET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_VFR_HUD, largest))
+    h.send(gcs, _long(gcs, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_VFR_HUD))
+    assert [a.result for a in gcs.received("COMMAND_ACK")] == [apm.MAV_RESULT_ACCEPTED] * 2
+    assert gcs.received("MESSAGE_INTERVAL")[0].interval_us == largest
+
+
+@pytest.mark.parametrize("msg_id", [-1, 65_536, 1e9, math.inf, math.nan])
+def test_get_message_interval_of_an_impossible_id_is_denied(msg_id: float) -> None:
+    gcs = FakeGcs("a")
+    h = Harness(gcs)
+    h.send(gcs, _long(gcs, apm.MAV_CMD_GET_MESSAGE_INTERVAL, msg_id))
+    h.send(gcs, _long(gcs, apm.MAV_CMD_REQUEST_MESSAGE, apm.MAVLINK_MSG_ID_MESSAGE_INTERVAL,
+                      msg_id))
+    assert [a.result for a in gcs.received("COMMAND_ACK")] == [apm.MAV_RESULT_DENIED] * 2
+    assert gcs.received("MESSAGE_INTERVAL") == [] and h.endpoint.fault_reports() == []
+
+
 def test_set_message_interval_clamps_to_fifty_hz() -> None:
     gcs = FakeGcs("a")
     h = Harness(gcs)

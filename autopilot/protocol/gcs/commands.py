@@ -46,7 +46,7 @@ from autopilot.protocol.gcs.requests import (
     protocol_version,
 )
 from autopilot.protocol.gcs.routing import Outbox, Partner
-from autopilot.protocol.gcs.streams import IntervalResult, StreamSchedule
+from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
 from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
@@ -129,6 +129,10 @@ class CommandContext:
     notify: Callable[[Partner, StatusText], None]
     intended_mode: Mode | None = None
     """The mode last asked for, even if refused (CURRENT_MODE.intended_custom_mode)."""
+
+
+_MESSAGE_ID_MAX = 2**16 - 1
+"""MESSAGE_INTERVAL.message_id is a uint16."""
 
 
 def _as_int(value: float) -> int | None:
@@ -340,7 +344,7 @@ class CommandService:
             return [] if modes is None else list(modes)
         if msg_id == mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL:
             asked = _as_int(request.param(2))
-            if asked is None:
+            if asked is None or not 0 <= asked <= _MESSAGE_ID_MAX:
                 return []
             return [self._interval_message(request.partner, asked)]
         builder = BUILDERS.get(msg_id)
@@ -370,14 +374,15 @@ class CommandService:
         reasons = {
             IntervalResult.UNKNOWN_MESSAGE: f"message {msg_id} cannot be streamed",
             IntervalResult.FIXED: "HEARTBEAT is always 1 Hz",
-            IntervalResult.BAD_INTERVAL: "interval must be -1, 0 or positive (us)",
+            IntervalResult.BAD_INTERVAL: f"interval must be -1, 0 or 1..{MAX_INTERVAL_US} us",
         }
         return Outcome(MavResult.DENIED, reasons[result])
 
     def _get_message_interval(self, request: CommandRequest, now: float) -> Outcome:
         msg_id = _as_int(request.param(1))
-        if msg_id is None:
-            return Outcome(MavResult.DENIED, "message id must be a whole number")
+        if msg_id is None or not 0 <= msg_id <= _MESSAGE_ID_MAX:
+            return Outcome(MavResult.DENIED,
+                           f"message id must be a whole number 0..{_MESSAGE_ID_MAX}")
         return Outcome(MavResult.ACCEPTED,
                        replies=(self._interval_message(request.partner, msg_id),))
 

@@ -5,8 +5,10 @@ REQUEST_DATA_STREAM does not slow another's telemetry. The default set flows fro
 channel is added, with no request at all: QGroundControl asks for none from a generic vehicle
 (reference section 6). HEARTBEAT is fixed at 1 Hz and cannot be changed or stopped.
 
-Intervals follow MAV_CMD_SET_MESSAGE_INTERVAL: -1 us disables, 0 us restores the default, any
-positive value is the interval, clamped to no faster than the 50 Hz control tick.
+Intervals follow MAV_CMD_SET_MESSAGE_INTERVAL: -1 us disables, 0 us restores the default, a
+value from 1 us to `MAX_INTERVAL_US` (int32's largest, what MESSAGE_INTERVAL.interval_us can
+report) is the interval, clamped to no faster than the 50 Hz control tick; anything else (other
+negatives, larger values, NaN, infinity) is refused and changes nothing.
 REQUEST_DATA_STREAM (what MAVProxy sends, at 4 Hz for MAV_DATA_STREAM_ALL) maps ArduPilot's
 stream groups onto our messages and is capped per message (`MAX_GROUP_RATE_HZ`).
 """
@@ -21,6 +23,7 @@ from autopilot.protocol.gcs.telemetry import BUILDERS
 from autopilot.protocol.gcs.wire_extras import CurrentMode
 
 MIN_INTERVAL_S = 0.02
+MAX_INTERVAL_US = 2**31 - 1
 HEARTBEAT_ID = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 
 DEFAULT_INTERVALS_S: dict[int, float | None] = {
@@ -70,7 +73,7 @@ class IntervalResult(enum.Enum):
     ACCEPTED = enum.auto()
     UNKNOWN_MESSAGE = enum.auto()  # not a message this vehicle can stream
     FIXED = enum.auto()  # HEARTBEAT: always 1 Hz
-    BAD_INTERVAL = enum.auto()  # below -1 us or not a number
+    BAD_INTERVAL = enum.auto()  # not -1, 0 or 1..MAX_INTERVAL_US (NaN, inf, -0.5, 2**31 ...)
 
 
 class StreamSchedule:
@@ -96,7 +99,7 @@ class StreamSchedule:
             return IntervalResult.UNKNOWN_MESSAGE
         if msg_id == HEARTBEAT_ID:
             return IntervalResult.FIXED
-        if not interval_us >= -1:
+        if not (interval_us in (-1, 0) or 1 <= interval_us <= MAX_INTERVAL_US):
             return IntervalResult.BAD_INTERVAL
         if interval_us == -1:
             self._set(msg_id, None, now)
