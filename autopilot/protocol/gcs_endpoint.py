@@ -60,6 +60,7 @@ from autopilot.protocol.gcs.params_service import ParamService, decode_name
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import StreamSchedule
+from autopilot.protocol.gcs.wire_extras import TimesyncExt
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 
 __all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
@@ -432,8 +433,9 @@ class GcsEndpoint:
 
     def _on_timesync(self, partner: Partner, message: Any, now: float) -> None:
         if message.tc1 == 0:
-            self._outbox.reply(partner, mavlink.MAVLink_timesync_message(
-                round(now * 1e9), message.ts1))
+            self._outbox.reply(partner, TimesyncExt(
+                tc1=round(now * 1e9), ts1=message.ts1, target_system=partner.system_id,
+                target_component=partner.component_id))
 
     def _on_ping(self, partner: Partner, message: Any, now: float) -> None:
         if message.target_system == 0 and message.target_component == 0:

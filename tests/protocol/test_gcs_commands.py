@@ -28,6 +28,7 @@ from autopilot.protocol.gcs.wire_extras import (
     MissionCountExt,
     MissionCurrentExt,
     ProtocolVersion,
+    TimesyncExt,
 )
 from tests.protocol.fakes import FakeGcs, Harness, extra_fields
 
@@ -227,7 +228,7 @@ def test_protocol_version_crc_extra_matches_mavparse(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("cls", "name"), [
     (AvailableModes, "available_modes"), (CurrentMode, "current_mode"),
     (MissionAckExt, "mission_ack"), (MissionCountExt, "mission_count"),
-    (MissionCurrentExt, "mission_current"),
+    (MissionCurrentExt, "mission_current"), (TimesyncExt, "timesync"),
 ])
 def test_extra_layouts_extend_the_dialect_definitions(cls: type, name: str) -> None:
     known = getattr(mavall, f"MAVLink_{name}_message")
@@ -356,12 +357,31 @@ def test_preflight_calibration_ground_pressure_only() -> None:
     assert _ack(gcs).result == apm.MAV_RESULT_UNSUPPORTED
 
 
+def test_timesync_reply_goes_to_each_requester_by_its_ids() -> None:
+    """Found by a probe: TIMESYNC replies carried target 0/0 instead of the requester's ids."""
+    a, b = FakeGcs("qgc", system_id=255, component_id=190), FakeGcs("mavsdk", 245, 190)
+    h = Harness(a, b)
+    other = FakeGcs("qgc", system_id=200, component_id=1)  # a second component on qgc's link
+    h.send(a, a.mav.timesync_encode(0, 1))
+    h.send(b, b.mav.timesync_encode(0, 2))
+    h.send(other, other.mav.timesync_encode(0, 3))
+
+    def replies(gcs: FakeGcs) -> list[tuple[int, int, int]]:
+        decoded = [extra_fields(m, TimesyncExt) for m in gcs.received("TIMESYNC")]
+        return [(f["ts1"], f["target_system"], f["target_component"]) for f in decoded]
+
+    assert replies(a) == [(1, 255, 190), (3, 200, 1)]
+    assert replies(b) == [(2, 245, 190)]
+
+
 def test_timesync_and_ping_are_answered_and_system_time_accepted() -> None:
     h, gcs = _harness()
     h.now = 12.5
     h.send(gcs, gcs.mav.timesync_encode(0, 123_456_789))
     reply = gcs.received("TIMESYNC")[0]
     assert (reply.tc1, reply.ts1) == (12_500_000_000, 123_456_789)
+    fields = extra_fields(reply, TimesyncExt)
+    assert (fields["target_system"], fields["target_component"]) == (245, 190)  # not 0/0
     h.send(gcs, gcs.mav.timesync_encode(5, 6))  # a reply to someone: not answered
     assert len(gcs.received("TIMESYNC")) == 1
     h.send(gcs, gcs.mav.ping_encode(987_654, 42, 0, 0))

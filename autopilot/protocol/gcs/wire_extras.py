@@ -4,8 +4,8 @@ The newest pymavlink on the package index (2.4.50) was generated from message de
 predate several things ground stations now use: PROTOCOL_VERSION (300) is in no pymavlink
 dialect at all, AVAILABLE_MODES (435) and CURRENT_MODE (436) only in `development`/`all`, and
 the `opaque_id` extensions of MISSION_COUNT and MISSION_ACK and the `mission_id`, `fence_id`
-and `rally_points_id` extensions of MISSION_CURRENT are missing everywhere
-(mavlink common.xml, reference section 4.1).
+and `rally_points_id` extensions of MISSION_CURRENT, and TIMESYNC's `target_system` and
+`target_component`, are missing everywhere (mavlink common.xml, reference section 4.1).
 
 Each class here packs one such message with the layout of mavlink's XML: base fields sorted by
 type size, then extensions in declaration order; the CRC_EXTRA byte is the XML's (the tests
@@ -109,3 +109,14 @@ class MissionCurrentExt(ExtraMessage):
     layout = struct.Struct("<HHBBIII")
     wire_order = ("seq", "total", "mission_state", "mission_mode", "mission_id", "fence_id",
                   "rally_points_id")
+
+
+class TimesyncExt(ExtraMessage):
+    """TIMESYNC (111) with its target_system and target_component extensions (a reply is
+    addressed to the component that asked)."""
+
+    msg_id = 111
+    msg_name = "TIMESYNC"
+    crc_extra = 34
+    layout = struct.Struct("<qqBB")
+    wire_order = ("tc1", "ts1", "target_system", "target_component")
