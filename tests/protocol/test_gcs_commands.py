@@ -181,10 +181,29 @@ def test_mission_start_and_set_mission_current() -> None:
     assert current["seq"] == 1 and current["total"] == 2
     assert current["mission_state"] == apm.MISSION_STATE_ACTIVE
     h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 5))
-    assert _ack(gcs).result == apm.MAV_RESULT_DENIED
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED  # out of range: common.xml says FAILED
     assert gcs.received("STATUSTEXT")[-1].text == "no item 5"
     h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, -1))
     assert _ack(gcs).result == ACCEPTED and h.vehicle.calls[-1] == ("mission_current", (1, False))
+
+
+def test_set_mission_current_out_of_range_fails_and_always_emits_mission_current() -> None:
+    """common.xml: out-of-range seq (an empty mission too) is MAV_RESULT_FAILED, not DENIED
+    (which is for invalid parameters); success emits MISSION_CURRENT even when unchanged."""
+    h, gcs = _harness()
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 0))
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED  # no mission at all
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 1.5))
+    assert _ack(gcs).result == apm.MAV_RESULT_DENIED  # not a sequence number: invalid param
+    item = MissionItem(0, 2, 112, 1, 1, 5.0, 0.0, 0.0, 0.0, 0, 0, 0.0)
+    h.vehicle.mission = (item, replace(item, seq=1, current=0))
+    h.run_until(h.now)
+    gcs.clear()
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 0))  # already current
+    assert _ack(gcs).result == ACCEPTED
+    assert [m.get_type() for m in gcs.inbox] == ["COMMAND_ACK", "MISSION_CURRENT"]
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 2))
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED
 
 
 def test_request_autopilot_version_capabilities_version_and_hash() -> None:

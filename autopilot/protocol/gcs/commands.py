@@ -18,7 +18,9 @@ DO_SET_MODE(param2 = main mode, param3 = sub mode): (4, 4) AUTO.MISSION is our A
 AUTO.LOITER ("Hold", MAVSDK's pause) is our ALT_HOLD at the current depth (reference 1.4).
 MISSION_START's param1/param2 are passed to the core as first/last item unchanged.
 DO_PAUSE_CONTINUE (193) param1 0 pauses the mission (ALT_HOLD at the current depth) and 1
-resumes it; DO_SET_MISSION_CURRENT's param2 = 1 refills the DO_JUMP counters.
+resumes it. DO_SET_MISSION_CURRENT's param2 = 1 refills the DO_JUMP counters; it emits
+MISSION_CURRENT whether or not the item changed, and an item out of range (an empty mission
+too) is FAILED, as common.xml says.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from autopilot.protocol.gcs.requests import (
 )
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
-from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot
+from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot, mission_current
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
 LONG_COMMAND_TIMEOUT_S = 5.0
@@ -306,8 +308,11 @@ class CommandService:
             return Outcome(MavResult.DENIED, "DO_SET_MISSION_CURRENT param2 must be 0 or 1")
         if seq == -1:
             seq = self._vehicle.status().mission_current
-        return _decided(self._vehicle.set_mission_current(seq, reset_jumps=reset == 1),
-                        MavResult.DENIED)
+        decision = self._vehicle.set_mission_current(seq, reset_jumps=reset == 1)
+        if not decision.accepted:
+            return Outcome(MavResult.FAILED, decision.reason)  # out of range: common.xml
+        return Outcome(MavResult.ACCEPTED,
+                       broadcast=(mission_current(self._context.snapshot()),))
 
     def _pause_continue(self, request: CommandRequest, now: float) -> Outcome:
         action = _as_int(request.param(1))
