@@ -1023,6 +1023,7 @@ class Autopilot:
             imu_calib=None if frame is None else frame.imu_calib,
             failsafes=tuple(f.name for f in active),
             mission_current=self._mission_current,
+            mission_paused=self._paused(),
         )
 
     def _record(

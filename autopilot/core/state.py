@@ -201,3 +201,5 @@ class VehicleStatus:
     imu_calib: ImuCalibration | None
     failsafes: tuple[str, ...]
     mission_current: int
+    mission_paused: bool = False
+    """A mission is paused (DO_PAUSE_CONTINUE 0): it resumes at `mission_current`."""

@@ -203,14 +203,14 @@ class FakeVehicle:
         self.calls.append(("pause_mission", ()))
         if self.current.mode is not Mode.AUTO:
             return Decision(False, "no mission running")
-        self.current = replace(self.current, mode=Mode.ALT_HOLD)
+        self.current = replace(self.current, mode=Mode.ALT_HOLD, mission_paused=True)
         return Decision(True)
 
     def resume_mission(self) -> Decision:
         self.calls.append(("resume_mission", ()))
         if self.current.mode is not Mode.ALT_HOLD:
             return Decision(False, "no paused mission")
-        self.current = replace(self.current, mode=Mode.AUTO)
+        self.current = replace(self.current, mode=Mode.AUTO, mission_paused=False)
         return Decision(True)
 
     def mission_version(self) -> int:

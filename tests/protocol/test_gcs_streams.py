@@ -177,8 +177,9 @@ def test_mission_current_stream_has_state_total_and_id() -> None:
     h = Harness(gcs)
     h.run_until(0.0)
     fields = extra_fields(gcs.received("MISSION_CURRENT")[0], MissionCurrentExt)
-    assert fields["total"] == 0 and fields["mission_state"] == apm.MISSION_STATE_NO_MISSION
-    assert fields["mission_id"] != 0 and fields["mission_mode"] == 2
+    # common.xml: total UINT16_MAX (not 0) and mission_id 0 when no mission is stored.
+    assert fields["total"] == 0xFFFF and fields["mission_state"] == apm.MISSION_STATE_NO_MISSION
+    assert fields["mission_id"] == 0 and fields["mission_mode"] == 2
 
 
 def test_set_message_interval_per_channel_and_get_message_interval() -> None:
@@ -289,16 +290,19 @@ def test_next_deadline_is_the_next_due_stream() -> None:
     assert h.endpoint.next_deadline() == pytest.approx(0.4)
 
 
-@pytest.mark.parametrize(("mode", "seq", "state"), [
-    (Mode.AUTO, 1, apm.MISSION_STATE_ACTIVE),
-    (Mode.ALT_HOLD, 1, apm.MISSION_STATE_PAUSED),
-    (Mode.ALT_HOLD, 0, apm.MISSION_STATE_NOT_STARTED),
-    (Mode.SURFACE, 3, apm.MISSION_STATE_COMPLETE),  # the core reports seq = total at the end
+@pytest.mark.parametrize(("mode", "seq", "paused", "state"), [
+    (Mode.AUTO, 1, False, apm.MISSION_STATE_ACTIVE),
+    (Mode.ALT_HOLD, 1, False, apm.MISSION_STATE_PAUSED),
+    (Mode.ALT_HOLD, 1, True, apm.MISSION_STATE_PAUSED),
+    (Mode.ALT_HOLD, 0, True, apm.MISSION_STATE_PAUSED),  # the probe: was NOT_STARTED
+    (Mode.ALT_HOLD, 0, False, apm.MISSION_STATE_NOT_STARTED),
+    (Mode.SURFACE, 3, False, apm.MISSION_STATE_COMPLETE),  # the core reports seq = total at end
 ])
-def test_mission_current_state_follows_mode_and_progress(mode: Mode, seq: int,
+def test_mission_current_state_follows_mode_and_progress(mode: Mode, seq: int, paused: bool,
                                                          state: int) -> None:
-    status = replace(default_status(), mode=mode, mission_current=seq)
+    status = replace(default_status(), mode=mode, mission_current=seq, mission_paused=paused)
     snapshot = Snapshot(status=status, boot_s=1.0, mission_total=3, mission_id=7,
                         intended_mode=mode)
     current = mission_current(snapshot)
     assert (current.seq, current.total, current.mission_state) == (seq, 3, state)
+    assert current.mission_id == 7

@@ -239,8 +239,15 @@ def extended_sys_state(snapshot: Snapshot) -> Any:
     )
 
 
+_UINT16_MAX = 0xFFFF
+
+
 def mission_current(snapshot: Snapshot) -> Any:
-    """MISSION_CURRENT with total, mission state and mode, and the mission's opaque id."""
+    """MISSION_CURRENT with total, mission state and mode, and the mission's opaque id.
+
+    common.xml: `total` is UINT16_MAX when there is no mission (0 would mean "not supported"),
+    and `mission_id` is 0 then; a paused mission is PAUSED at any item, item 0 included.
+    """
     status = snapshot.status
     in_auto = status.mode is Mode.AUTO
     if snapshot.mission_total == 0:
@@ -249,16 +256,17 @@ def mission_current(snapshot: Snapshot) -> Any:
         state = mavlink.MISSION_STATE_COMPLETE  # the core reports seq = total once it has ended
     elif in_auto:
         state = mavlink.MISSION_STATE_ACTIVE
-    elif status.mission_current > 0:
+    elif status.mission_paused or status.mission_current > 0:
         state = mavlink.MISSION_STATE_PAUSED
     else:
         state = mavlink.MISSION_STATE_NOT_STARTED
+    empty = snapshot.mission_total == 0
     return MissionCurrentExt(
         seq=max(0, min(0xFFFF, status.mission_current)),
-        total=min(0xFFFF, snapshot.mission_total),
+        total=_UINT16_MAX if empty else min(_UINT16_MAX - 1, snapshot.mission_total),
         mission_state=state,
         mission_mode=1 if in_auto else 2,
-        mission_id=snapshot.mission_id,
+        mission_id=0 if empty else snapshot.mission_id,
         fence_id=0,
         rally_points_id=0,
     )
