@@ -83,8 +83,8 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status: 0 after SIGINT/SIGTERM or a shutdown request, 1 when
-    the daemon cannot start (vehicle file, a GCS address in use) or its control path failed, 2 for
-    a bad command line (from argparse)."""
+    the daemon cannot start (vehicle file, a GCS address in use, MAV_IGNORE_CRC set in the
+    environment) or its control path failed, 2 for a bad command line (from argparse)."""
     config = parse_args(sys.argv[1:] if argv is None else argv, os.environ)
     logging.basicConfig(level=logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")

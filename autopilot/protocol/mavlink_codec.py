@@ -28,6 +28,24 @@ PROTOCOL_MARKER_V2 = 0xFD
 _SEQ_MODULO = 256
 
 
+def require_crc_check(*dialects: ModuleType) -> None:
+    """Refuse dialect modules that pymavlink generated to skip the checksum.
+
+    A generated module reads the environment variable MAV_IGNORE_CRC once, at import, and with
+    any non-empty value (even "0") accepts frames whose checksum fails. The checksum is both
+    links' only integrity check, so nothing here may run that way.
+
+    Raises:
+        LocalLinkError: naming the variable and the modules.
+    """
+    lax = [d.__name__ for d in dialects if getattr(d, "MAVLINK_IGNORE_CRC", 0)]
+    if lax:
+        raise LocalLinkError(
+            f"MAV_IGNORE_CRC is set in the environment, so pymavlink ({', '.join(lax)}) would "
+            f"accept frames whose checksum fails: unset it (even MAV_IGNORE_CRC=0 disables "
+            f"the check)")
+
+
 class MavlinkMessage(Protocol):
     """The part of a generated pymavlink message class the protocol layer uses."""
 
@@ -85,8 +103,7 @@ class MavlinkCodec:
                 raise LocalLinkError(f"{name} must be 1..255, got {value}")
         if getattr(dialect, "WIRE_PROTOCOL_VERSION", None) != "2.0":
             raise LocalLinkError(f"{dialect.__name__} is not a MAVLink 2 dialect module")
-        if getattr(dialect, "MAVLINK_IGNORE_CRC", 0):
-            raise LocalLinkError(f"{dialect.__name__} was imported with MAV_IGNORE_CRC set")
+        require_crc_check(dialect)
         self._dialect = dialect
         self._mav = dialect.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self._mav.robust_parsing = True

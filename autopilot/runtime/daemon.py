@@ -51,11 +51,14 @@ from dataclasses import asdict, replace
 from importlib import metadata
 from pathlib import Path
 
+from pymavlink.dialects.v20 import ardupilotmega
+
 from autopilot.core.autopilot import Autopilot, TickRecord
 from autopilot.core.mission_items import MissionLimits, check_mission
 from autopilot.core.params import ParamStore, default_param_specs
 from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
+from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
     RebootRequested,
     ShutdownRequested,
@@ -64,6 +67,7 @@ from autopilot.protocol.gcs.events import (
 )
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
+from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
     LinkLost,
@@ -471,7 +475,11 @@ async def run(config: Config) -> int:
 
     Returns:
         The process exit status: 0 after a clean stop, 1 after a failure of the control path.
+
+    Raises:
+        LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
+    require_crc_check(ardupilotmega, reefglider_mcu)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)
