@@ -16,6 +16,7 @@ from autopilot.errors import VehicleFileError
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl.faults import LinkFaults
+from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
 from sitl.runner import (
     DEFAULT_DATA_DIR,
@@ -107,6 +108,13 @@ def _attitude(text: str) -> tuple[float, float]:
     return roll, pitch
 
 
+def _fault(text: str) -> HardwareFault:
+    try:
+        return parse_fault(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _mode(text: str) -> Mode:
     try:
         return Mode[text.upper()]
@@ -154,6 +162,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="probability that a tick's frame is lost")
     faults.add_argument("--link-latency", type=_non_negative, default=0.0, metavar="MS",
                         help="delay of every frame, in ms rounded up to whole 20 ms ticks")
+    hardware = parser.add_argument_group("hardware faults (on the simulated vehicle)")
+    hardware.add_argument("--fault", type=_fault, action="append", default=[],
+                          metavar="KIND[:ARG]@START[-END]",
+                          help="inject a fault, times in s of vehicle time (repeatable): "
+                               "mcu-reboot@60, stuck-pressure@30-90, stuck-imu@30-60, "
+                               "piston-stuck:FL@20-80, leak@10-20, brownout:10.4@100-160")
     daemon = parser.add_argument_group("passed to the daemon")
     daemon.add_argument("--gcs", action="append", metavar="URL",
                         help=f"ground-station URL, repeatable (default {DEFAULT_GCS_URL})")
@@ -196,6 +210,7 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         speedup=args.speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
         water_density_kg_m3=args.water, start_depth_m=args.start_depth, truth_file=args.truth,
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
+        hardware=tuple(args.fault),
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
         data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions)

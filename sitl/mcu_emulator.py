@@ -75,6 +75,17 @@ class McuEmulator:
         """The watchdog as last evaluated (at the latest `now` the emulator was given)."""
         return self._watchdog_active
 
+    def reboot(self) -> None:
+        """The microcontroller restarts: no frame sent and no command in force, so the watchdog
+        is in its boot state (every piston driven out) until a valid command for a frame sent
+        after the restart arrives. The counters and the clock check carry on (they describe the
+        whole run), and the caller restarts the tick and the MCU time in the frames it hands
+        to `send_sensor_frame`."""
+        self._last_sent_tick = None
+        self._last_command = None
+        self._last_command_at = None
+        self._watchdog_active = True
+
     def receive_data(self, data: bytes, now: float) -> None:
         """Feed bytes read from the serial port at `now` (monotonic s). Never raises on garbage.
 

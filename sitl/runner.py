@@ -55,6 +55,7 @@ from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
 from sitl.faults import FaultyLine, LinkFaults
 from sitl.gcs_client import GcsClient
+from sitl.hardware_faults import HardwareFault, HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, GcsActions, fly, follow_mission
 from sitl.mcu_emulator import McuEmulator
 from sitl.plant import PlantConfig
@@ -118,6 +119,8 @@ class RunnerConfig:
         start_depth_m: starting depth (m), or None: floating at rest at the surface.
         truth_file: where to write the truth CSV, or None.
         faults: link faults on the MCU's output.
+        hardware: hardware faults (sitl.hardware_faults): MCU reboots, stuck sensors, a jammed
+            piston, a leak, a brown-out.
         daemon: who answers the MCU.
         open_loop_mm: the held piston targets (mm, FL BL BR FR) when daemon is OPEN_LOOP.
         gcs_urls: the daemon's ground-station URLs (passed through).
@@ -136,6 +139,7 @@ class RunnerConfig:
     start_depth_m: float | None = None
     truth_file: Path | None = None
     faults: LinkFaults = LinkFaults()
+    hardware: tuple[HardwareFault, ...] = ()
     daemon: DaemonChoice = DaemonChoice.SPAWN
     open_loop_mm: Four | None = None
     gcs_urls: tuple[str, ...] = (DEFAULT_GCS_URL,)
@@ -280,7 +284,7 @@ class Runner:
                     truth = TruthWriter(files.enter_context(
                         config.truth_file.open("w", encoding="utf-8", newline="")))
                 sim = Simulation(mcu, McuEmulator(system_id=config.system_id), line, truth,
-                                 config.open_loop_mm)
+                                 config.open_loop_mm, HardwareFaultPlan(config.hardware))
                 try:
                     await self._run(sim)
                 finally:
@@ -554,6 +558,9 @@ class Runner:
             if config.daemon is DaemonChoice.BY_HAND:
                 say("  waiting for a daemon on the pty; start one with:")
                 say("    " + " ".join(daemon_argv(config, self._pty.path, extra_gcs)))
+        for fault in config.hardware:
+            until = "" if fault.end_s is None else f" until {fault.end_s:g} s"
+            say(f"  hardware fault: {fault.kind.value} at {fault.start_s:g} s{until}")
         if config.truth_file is not None:
             say(f"  truth: {config.truth_file}")
         say("  Ctrl-C stops." if config.duration_s is None
@@ -586,7 +593,8 @@ class Runner:
                       f"{counts.garbage_bytes} garbage bytes injected, "
                       f"{self._pty.bytes_dropped} bytes not taken by the pty; MCU accepted "
                       f"{stats.frames_received} commands, refused {stats.frames_rejected}, "
-                      f"{stats.garbage_bytes} garbage bytes, watchdog trips {stats.timeouts}")
+                      f"{stats.garbage_bytes} garbage bytes, watchdog trips {stats.timeouts}, "
+                      f"MCU reboots {sim.mcu_reboots}")
         if config.speedup is None and self._pty is not None:
             self._say(f"lockstep: guard expired {self._guard_expiries} times, "
                       f"{self._gate_ticks} ticks paced by ground-station requests, longest "

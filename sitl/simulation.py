@@ -14,14 +14,21 @@ The MCU applies, at the start of tick n+1, the command in force at that instant 
 firmware's rules (`McuEmulator.effective_targets`): the last valid command, or every piston
 out once no valid command came for 500 ms of vehicle time. In open loop (`hold_mm`) there is
 no emulator in the loop: the pistons are driven to the held targets, armed.
+
+Hardware faults (`sitl.hardware_faults`) act here too: a frame is changed by the plan before it
+is encoded (stuck sensors, leak, brown-out), a jammed piston's target is replaced by where it
+jammed, and an MCU reboot restarts the wire's tick and MCU time at 0 and the emulator's watchdog
+in its boot state. Vehicle time (`t_s`, the plant's) keeps counting across a reboot; `wire_tick`
+is the tick the MCU sends.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from autopilot.core.state import CommandFlags
+from autopilot.core.state import CommandFlags, SensorFrame
 from sitl.faults import FaultyLine
+from sitl.hardware_faults import HardwareFaultPlan
 from sitl.mcu_emulator import McuEmulator
 from sitl.simulated_mcu import SimulatedMcu
 from sitl.truth import TruthWriter
@@ -61,13 +68,18 @@ class Simulation:
         line: the MCU-to-daemon wire with its faults.
         truth: where to write the truth rows, or None.
         hold_mm: open loop: hold these targets (mm, FL BL BR FR) instead of obeying commands.
+        hardware: hardware faults to inject (none by default).
     """
 
     def __init__(self, mcu: SimulatedMcu, emulator: McuEmulator, line: FaultyLine,
-                 truth: TruthWriter | None = None, hold_mm: Four | None = None) -> None:
+                 truth: TruthWriter | None = None, hold_mm: Four | None = None,
+                 hardware: HardwareFaultPlan | None = None) -> None:
         self._mcu = mcu
         self._emulator = emulator
         self._line = line
+        self._hardware = HardwareFaultPlan() if hardware is None else hardware
+        self._tick_offset = 0
+        self.mcu_reboots = 0
         self._truth = truth
         self._hold_mm = hold_mm
         self._awaiting: int | None = None
@@ -98,6 +110,11 @@ class Simulation:
         return self._mcu.tick
 
     @property
+    def wire_tick(self) -> int:
+        """The tick the MCU puts in this tick's frame (0 again after an MCU reboot)."""
+        return self._mcu.tick - self._tick_offset
+
+    @property
     def t_s(self) -> float:
         """Vehicle time of the current tick (s)."""
         return self._mcu.tick * SimulatedMcu.TICK_S
@@ -115,16 +132,27 @@ class Simulation:
         state = self._mcu.state
         self._mcu.plant.step(state, state.piston_positions_mm, False, SimulatedMcu.TICK_S)
 
+    def _frame(self) -> SensorFrame:
+        """This tick's frame as the MCU sends it: faults applied, tick and time since its boot."""
+        frame = self._hardware.sensor_frame(self._mcu.sensor_frame(), self.t_s)
+        if not self._tick_offset:
+            return frame
+        boot_us = round(self._tick_offset * SimulatedMcu.TICK_S * 1e6)
+        return replace(frame, tick=frame.tick - self._tick_offset,
+                       mcu_time_us=frame.mcu_time_us - boot_us)
+
     def transmit(self) -> bytes:
         """Encode this tick's sensor frame; return the bytes that reach the daemon now."""
-        self._emulator.send_sensor_frame(self._mcu.sensor_frame())
+        self._emulator.send_sensor_frame(self._frame())
         delivery = self._line.carry(self._emulator.data_to_send(), self.tick)
-        self._awaiting = delivery.frame_tick
+        sent = delivery.frame_tick
+        self._awaiting = None if sent is None or sent < self._tick_offset else (
+            sent - self._tick_offset)
         return delivery.data
 
     def retransmit_first_frame(self) -> bytes:
         """Tick 0's frame again, past the faults (the start-up repeat; see sitl.runner)."""
-        self._emulator.send_sensor_frame(self._mcu.sensor_frame())
+        self._emulator.send_sensor_frame(self._frame())
         return self._emulator.data_to_send()
 
     def receive(self, data: bytes) -> None:
@@ -141,14 +169,20 @@ class Simulation:
     def advance(self) -> None:
         """Apply the command in force (or the held targets), move the plant one tick, and write
         its truth row (until `stop_recording`)."""
+        t_next_s = (self.tick + 1) * SimulatedMcu.TICK_S
         if self._hold_mm is not None:
             targets: Four = self._hold_mm
             flags = CommandFlags.ARMED
         else:
-            t_next_s = (self.tick + 1) * SimulatedMcu.TICK_S
             targets, flags, _ = self._emulator.effective_targets(t_next_s)
+        motor_mm = [p.motor_mm for p in self._mcu.state.pistons]
+        targets = self._hardware.piston_targets(targets, motor_mm, t_next_s)
         self._mcu.apply(targets, flags)
         self._mcu.advance()
+        if self._hardware.reboot_due(self.t_s):
+            self._tick_offset = self._mcu.tick
+            self._emulator.reboot()
+            self.mcu_reboots += 1
         if self._final is not None:
             return
         state = self._mcu.state
