@@ -169,7 +169,8 @@ class Daemon:
         self.outcome = Outcome.STOP
 
         self.autopilot = autopilot
-        self._persister = Persister(store, autopilot.params, autopilot)
+        self._persister = Persister(store, autopilot.params, autopilot,
+                                    notify=autopilot.notify)
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)

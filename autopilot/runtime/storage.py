@@ -214,7 +214,10 @@ class DataStore:
     def _read(self, path: Path) -> bytes | None:
         for stale in self._dir.glob(f".{path.name}.*.tmp"):
             logger.info("removing %s left by an interrupted write", stale)
-            stale.unlink(missing_ok=True)
+            try:
+                stale.unlink(missing_ok=True)
+            except OSError as err:  # a read-only directory: harmless, the next boot retries
+                logger.warning("cannot remove %s: %s", stale, err)
         try:
             return path.read_bytes()
         except FileNotFoundError:
@@ -223,7 +226,12 @@ class DataStore:
 
     def _move_aside(self, path: Path, err: StoredFileError, what: str) -> StatusText:
         aside = _free_name(path, "damaged", self._wall_clock())
-        os.replace(path, aside)
+        try:
+            os.replace(path, aside)
+        except OSError as move_err:  # read-only: left in place; saving fails there too
+            logger.error("%s does not parse (%s) and cannot be moved aside (%s): %s", path,
+                         err, move_err, what)
+            return StatusText(Severity.ERROR, f"{path.name} damaged, left in place: {what}")
         logger.error("%s does not parse (%s): moved to %s, %s", path, err, aside.name, what)
         return StatusText(Severity.ERROR, f"{path.name} damaged, moved aside: {what}")
 
@@ -239,9 +247,14 @@ class DataStore:
             A summary message and one message per reason.
         """
         copy = _free_name(path, "refused", self._wall_clock())
-        shutil.copy2(path, copy)
-        logger.warning("%s: %d stored entries refused (%s), copy kept as %s",
-                       path, len(reasons), "; ".join(reasons), copy.name)
+        try:
+            shutil.copy2(path, copy)
+        except OSError as err:
+            logger.error("%s: %d stored entries refused (%s); no copy kept (%s): the next "
+                         "save replaces them", path, len(reasons), "; ".join(reasons), err)
+        else:
+            logger.warning("%s: %d stored entries refused (%s), copy kept as %s",
+                           path, len(reasons), "; ".join(reasons), copy.name)
         messages = [StatusText(Severity.WARNING,
                                f"{path.name}: {len(reasons)} refused, {what}")]
         messages.extend(StatusText(Severity.WARNING, reason) for reason in reasons)
@@ -320,30 +333,46 @@ class Persister:
     """Writes parameters and the mission when their versions move, off the tick path.
 
     The versions seen at construction count as saved (they are what was just loaded). A failed
-    write is logged and retried next period; the in-memory values are never lost. Writes run
-    one at a time in a worker thread: `run()` is the only writer, so two writes of one file
-    never overlap, and it ends on `stop()` (after a last write) rather than by cancellation,
-    so a write in progress is always awaited to its end.
+    write (a full disk, a read-only or vanished data directory) never stops the vehicle: the
+    values stay in memory and in use, the file on disk keeps what was saved last (the atomic
+    write leaves it untouched), the operator gets one STATUSTEXT ("Cannot save params.json: No
+    space left on device", within one 50-character STATUSTEXT) and the log one error naming
+    the cause, and the write is retried with a backoff (1, 2, 4 ... up to
+    RETRY_MAX_PERIODS periods) rather than every period; when a retry succeeds, one more
+    message and log line say so, with the number of failed attempts. An explicit write request
+    (MAV_CMD_PREFLIGHT_STORAGE) is always tried at once and answers with the result.
+
+    Writes run one at a time in a worker thread: `run()` is the only writer, so two writes of
+    one file never overlap, and it ends on `stop()` (after a last write) rather than by
+    cancellation, so a write in progress is always awaited to its end.
 
     Args:
         store: the data directory.
         params: the parameter store.
         mission: the mission owner.
         period_s: how often the versions are compared, s (writes are coalesced to this).
+        notify: takes the operator messages about failed and recovered writes.
     """
 
+    RETRY_MAX_PERIODS = 64
+
     def __init__(self, store: DataStore, params: ParamSource, mission: MissionSource,
-                 period_s: float = PERSIST_PERIOD_S) -> None:
+                 period_s: float = PERSIST_PERIOD_S,
+                 notify: Callable[[StatusText], None] = lambda message: None) -> None:
         self._store = store
         self._params = params
         self._mission = mission
         self._period_s = period_s
-        self._saved_params_version = params.version()
-        self._saved_mission_version = mission.mission_version()
+        self._notify = notify
+        self._saved_version = {PARAMS_FILE: params.version(),
+                               MISSION_FILE: mission.mission_version()}
+        self._failures = {PARAMS_FILE: 0, MISSION_FILE: 0}
+        self._wait_periods = {PARAMS_FILE: 0, MISSION_FILE: 0}
         self._requests: list[tuple[bool, bool, Callable[[bool], None]]] = []
         self._wake = asyncio.Event()  # binds to the running loop on first use
         self._stopping = False
         self.writes = 0
+        self.failed_writes = 0
 
     def request_write(self, params: bool, mission: bool, done: Callable[[bool], None]) -> None:
         """Write now even if nothing changed (MAV_CMD_PREFLIGHT_STORAGE).
@@ -361,41 +390,63 @@ class Persister:
         self._stopping = True
         self._wake.set()
 
-    async def _write_params(self) -> bool:
-        version = self._params.version()
-        values = self._params.values()
+    def _version(self, name: str) -> int:
+        if name == PARAMS_FILE:
+            return self._params.version()
+        return self._mission.mission_version()
+
+    def _snapshot(self, name: str) -> Callable[[], None]:
+        """The blocking write of one file's contents as they are now."""
+        if name == PARAMS_FILE:
+            values = self._params.values()
+            return lambda: self._store.save_params(values)
+        items = self._mission.mission_items()
+        return lambda: self._store.save_mission(items)
+
+    async def _write(self, name: str) -> bool:
+        version, save = self._version(name), self._snapshot(name)
         try:
-            await asyncio.to_thread(self._store.save_params, values)
+            await asyncio.to_thread(save)
         except OSError as err:
-            logger.error("saving parameters failed, will retry: %s", err)
+            self._failed(name, err)
             return False
-        self._saved_params_version = version
+        failures = self._failures[name]
+        if failures:
+            logger.warning("%s saved again after %d failed attempts", name, failures)
+            self._notify(StatusText(Severity.NOTICE, f"{name} saved again"))
+        self._failures[name] = self._wait_periods[name] = 0
+        self._saved_version[name] = version
         self.writes += 1
         return True
 
-    async def _write_mission(self) -> bool:
-        version = self._mission.mission_version()
-        items = self._mission.mission_items()
-        try:
-            await asyncio.to_thread(self._store.save_mission, items)
-        except OSError as err:
-            logger.error("saving the mission failed, will retry: %s", err)
-            return False
-        self._saved_mission_version = version
-        self.writes += 1
-        return True
+    def _failed(self, name: str, err: OSError) -> None:
+        self.failed_writes += 1
+        self._failures[name] += 1
+        failures = self._failures[name]
+        self._wait_periods[name] = min(2 ** (failures - 1), self.RETRY_MAX_PERIODS)
+        cause = err.strerror or str(err)
+        if failures == 1:
+            logger.error("saving %s failed: %s; the values stay in use in memory, the file "
+                         "keeps what was saved last; retrying with backoff", name, err)
+            self._notify(StatusText(Severity.ERROR, f"Cannot save {name}: {cause}"))
+        else:
+            logger.debug("saving %s failed again (%d): %s", name, failures, err)
 
     async def flush(self) -> None:
-        """Serve write requests, then write whatever changed since the last write."""
+        """Serve write requests, then write whatever changed since the last write (a file
+        whose writes fail is retried only when its backoff has run out)."""
         requests, self._requests = self._requests, []
         for params, mission, done in requests:
-            ok = (not params or await self._write_params()) and (
-                not mission or await self._write_mission())
+            ok = (not params or await self._write(PARAMS_FILE)) and (
+                not mission or await self._write(MISSION_FILE))
             done(ok)
-        if self._params.version() != self._saved_params_version:
-            await self._write_params()
-        if self._mission.mission_version() != self._saved_mission_version:
-            await self._write_mission()
+        for name in (PARAMS_FILE, MISSION_FILE):
+            if self._version(name) == self._saved_version[name]:
+                continue
+            if self._wait_periods[name] > 0 and not self._stopping:
+                self._wait_periods[name] -= 1
+                continue
+            await self._write(name)
 
     async def run(self) -> None:
         """Compare versions every period and write what moved, until `stop()`."""
