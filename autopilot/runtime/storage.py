@@ -224,16 +224,27 @@ class DataStore:
             logger.info("%s does not exist yet: defaults used", path)
             return None
 
-    def _move_aside(self, path: Path, err: StoredFileError, what: str) -> StatusText:
-        aside = _free_name(path, "damaged", self._wall_clock())
+    def move_aside(self, path: Path, reason: str, what: str, tag: str = "damaged") -> StatusText:
+        """Rename `path` out of the way (`<name>.<tag>-<UTC time>`) and say so.
+
+        In a read-only directory the file cannot be moved: it is left in place and the message
+        says so (saving fails there too, so the next save cannot replace it either).
+
+        Args:
+            path: the stored file that cannot be used.
+            reason: why, for the log.
+            what: what happens instead (e.g. "no mission").
+            tag: "damaged" (does not parse) or "refused" (parses, but its content is refused).
+        """
+        aside = _free_name(path, tag, self._wall_clock())
         try:
             os.replace(path, aside)
-        except OSError as move_err:  # read-only: left in place; saving fails there too
-            logger.error("%s does not parse (%s) and cannot be moved aside (%s): %s", path,
-                         err, move_err, what)
-            return StatusText(Severity.ERROR, f"{path.name} damaged, left in place: {what}")
-        logger.error("%s does not parse (%s): moved to %s, %s", path, err, aside.name, what)
-        return StatusText(Severity.ERROR, f"{path.name} damaged, moved aside: {what}")
+        except OSError as err:
+            logger.error("%s %s (%s) and cannot be moved aside (%s): %s", path, tag, reason,
+                         err, what)
+            return StatusText(Severity.ERROR, f"{path.name} {tag}, left in place: {what}")
+        logger.error("%s %s (%s): moved to %s, %s", path, tag, reason, aside.name, what)
+        return StatusText(Severity.ERROR, f"{path.name} {tag}, moved aside: {what}")
 
     def keep_refused_copy(self, path: Path, reasons: list[str], what: str) -> list[StatusText]:
         """Copy `path` aside because some of what it holds was refused, and say so.
@@ -278,7 +289,7 @@ class DataStore:
         try:
             values = decode_params(data)
         except StoredFileError as err:
-            return [self._move_aside(self.params_path, err, "defaults used")]
+            return [self.move_aside(self.params_path, str(err), "defaults used")]
         refusals = store.load(values)
         if refusals:
             return self.keep_refused_copy(self.params_path, refusals, "defaults used for those")
@@ -298,7 +309,7 @@ class DataStore:
         try:
             items = decode_mission(data)
         except StoredFileError as err:
-            return (), [self._move_aside(self.mission_path, err, "no mission")]
+            return (), [self.move_aside(self.mission_path, str(err), "no mission")]
         logger.info("loaded a mission of %d items from %s", len(items), self.mission_path)
         return items, []
 
