@@ -183,6 +183,7 @@ class Daemon:
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
+        self._open_failures_at_loss = 0
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
@@ -283,8 +284,21 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
+        """The serial device went away (USB unplugged: it is reopened by path as soon as it is
+        back) or came back; both are logged and told to the operator."""
+        device = self._config.serial.device
         if not connected:
-            logger.warning("MCU serial link down; the link watchdog will report the silence")
+            if self._stop.is_set():
+                return
+            self._open_failures_at_loss = self._serial.open_failures
+            logger.warning("MCU serial %s lost; reopening it when it returns (the link "
+                           "watchdog reports the silence meanwhile)", device)
+            self.autopilot.notify(StatusText(Severity.WARNING, "MCU serial lost, reconnecting"))
+        elif self._serial.opens > 1:
+            logger.warning("MCU serial %s back after %d failed opens (open number %d)", device,
+                           self._serial.open_failures - self._open_failures_at_loss,
+                           self._serial.opens)
+            self.autopilot.notify(StatusText(Severity.NOTICE, "MCU serial reconnected"))
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -305,6 +319,9 @@ class Daemon:
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
+                    else:
+                        logger.warning("MCU restarted: tick %d after %d", event.got,
+                                       event.expected - 1)
                 elif isinstance(event, LinkRestored):
                     logger.info("MCU link restored")
                     self.autopilot.mcu_link_restored()

@@ -54,6 +54,7 @@ class SerialLink:
         self._lost: asyncio.Event | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self.opens = 0
+        self.open_failures = 0
         self.bytes_read = 0
         self.bytes_written = 0
         self.bytes_dropped = 0
@@ -95,6 +96,7 @@ class SerialLink:
                 try:
                     self._open()
                 except (serial.SerialException, OSError) as err:
+                    self.open_failures += 1
                     if not reported_failure:
                         logger.warning("cannot open %s (%s); retrying", self._spec.device, err)
                         reported_failure = True
