@@ -20,9 +20,10 @@ service its id names in `_HANDLERS`:
   FILE_TRANSFER_PROTOCOL refused at once (`gcs.ftp_refusal`: no FTP server here).
 
 Replies go to the channel and ids that asked; telemetry (`gcs.streams`, per-channel rates),
-HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()`, MISSION_ITEM_REACHED and
-parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE go out at once when the
-mode or the armed state changes, MISSION_CURRENT when the current item or the mission does.
+HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()` (each also logged),
+MISSION_ITEM_REACHED and parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE
+go out at once when the mode or the armed state changes, MISSION_CURRENT when the current item
+or the mission does.
 
 Isolation: every handler, every periodic step of `poll`, every telemetry builder and every
 frame packed runs through `gcs.faults.FaultLog.guard`, so an exception in one service drops
@@ -37,6 +38,7 @@ COMMAND_ACK that answered it, so the runtime acknowledges before it acts.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, replace
@@ -62,6 +64,14 @@ from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import StreamSchedule
 from autopilot.protocol.gcs.wire_extras import TimesyncExt
 from autopilot.protocol.mavlink_codec import MavlinkCodec
+
+logger = logging.getLogger(__name__)
+
+_LOG_LEVEL = {Severity.EMERGENCY: logging.ERROR, Severity.ALERT: logging.ERROR,
+              Severity.CRITICAL: logging.ERROR, Severity.ERROR: logging.ERROR,
+              Severity.WARNING: logging.WARNING}
+"""How an operator message is logged (every one is, so that the daemon's log has each failsafe's
+trigger, repeats and clear); NOTICE and below are INFO."""
 
 __all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
 
@@ -317,6 +327,8 @@ class GcsEndpoint:
 
     def _send_statustexts(self) -> None:
         for text in self._vehicle.drain_messages():
+            logger.log(_LOG_LEVEL.get(text.severity, logging.INFO), "STATUSTEXT %s: %s",
+                       text.severity.name, text.text)
             for message in self._statustexts(text):
                 self._outbox.broadcast(message)
 

@@ -44,6 +44,7 @@ import functools
 import gc
 import json
 import logging
+import logging.handlers
 import signal
 import subprocess
 from collections.abc import Hashable
@@ -98,6 +99,10 @@ from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
 
+DAEMON_LOG_MAX_BYTES = 4 * 1024 * 1024
+DAEMON_LOG_BACKUPS = 4
+"""`daemon.log` is rotated by size (daemon.log.1 ... .4): at most 20 MB of text per boot, however
+long it runs and whatever repeats in it."""
 HOLD_WAIT_S = 0.5  # how long shutdown waits for a frame to answer with HOLD (the MCU's watchdog)
 
 
@@ -459,7 +464,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
-    handler = logging.FileHandler(run_dir / DAEMON_LOG_NAME)
+    handler = logging.handlers.RotatingFileHandler(
+        run_dir / DAEMON_LOG_NAME, maxBytes=DAEMON_LOG_MAX_BYTES, backupCount=DAEMON_LOG_BACKUPS)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(handler)
     try:
