@@ -165,6 +165,8 @@ def test_reboot_restarts_the_boot_and_shutdown_ends_it(tmp_path: Path) -> None:
                 address = None
                 while address is None:  # the boot's first heartbeat tells us where it is
                     data, source = await loop.sock_recvfrom(gcs, 65536)
+                    if f"{source[0]}:{source[1]}" in boots:
+                        continue  # the previous boot's last heartbeats, sent after its ACK
                     for message in mav.parse_buffer(data) or []:
                         if message.get_type() == "HEARTBEAT" and message.get_srcSystem() == 1:
                             address = source
