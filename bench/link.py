@@ -26,7 +26,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from autopilot.core.state import (
+from autopilot.link_contract import (
     CommandFlags,
     ImuCalibration,
     McuStatus,

@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from autopilot.core.state import CommandFlags
+from autopilot.link_contract import CommandFlags
 from autopilot.model.allocation import trim_pinv
 from autopilot.model.vehicle import load_vehicle
 from sitl.dynamics import ACCELERATED

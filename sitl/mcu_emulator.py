@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from autopilot.core.state import CommandFlags, McuStatus, PistonCommand, SensorFrame
+from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand, SensorFrame
 from autopilot.protocol.dialect import reefglider_mcu as dialect
 from autopilot.protocol.mavlink_codec import MavlinkCodec, MavlinkMessage
 from autopilot.protocol.mcu_link import (

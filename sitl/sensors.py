@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.core.state import ImuCalibration, McuStatus, Quad, SensorFrame, Vec3
+from autopilot.link_contract import ImuCalibration, McuStatus, Quad, SensorFrame, Vec3
 from autopilot.model.frames import euler_to_quaternion
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 from autopilot.model.vehicle import ActuatorSpec, SensorSpec

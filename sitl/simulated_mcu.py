@@ -29,7 +29,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from autopilot.core.state import CommandFlags, SensorFrame
+from autopilot.link_contract import CommandFlags, SensorFrame
 from autopilot.model.vehicle import VehicleModel
 from sitl.plant import Plant, PlantConfig, PlantState
 from sitl.sensors import NO_FAULTS, SensorFaults, SensorSuite, Truth, draw_biases

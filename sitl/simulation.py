@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from autopilot.core.state import CommandFlags
+from autopilot.link_contract import CommandFlags
 from sitl.faults import FaultyLine
 from sitl.mcu_emulator import McuEmulator
 from sitl.simulated_mcu import SimulatedMcu

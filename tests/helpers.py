@@ -14,7 +14,7 @@ import tty
 from dataclasses import dataclass, field, replace
 from types import TracebackType
 
-from autopilot.core.state import (
+from autopilot.link_contract import (
     CommandFlags,
     ImuCalibration,
     McuStatus,

@@ -9,22 +9,31 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-PURE_LAYERS = ("autopilot/model", "autopilot/core", "autopilot/protocol")
+PURE_LAYERS = ("autopilot/link_contract.py", "autopilot/model", "autopilot/core",
+               "autopilot/protocol")
 FORBIDDEN_IN_PURE = ("asyncio", "serial", "socket", "time", "threading", "pymavlink.mavutil")
 
 # Which project packages each layer may import (its own and the ones below it).
+# The MCU link's contract (autopilot/link_contract.py) is the bottom layer: it imports nothing
+# of the project, and the core, the protocol layer and sitl all build on it.
 ALLOWED_PROJECT_IMPORTS: dict[str, tuple[str, ...]] = {
+    "autopilot/link_contract.py": (),
     "autopilot/model": ("autopilot.model", "autopilot.errors"),
-    "autopilot/core": ("autopilot.model", "autopilot.core", "autopilot.errors"),
+    "autopilot/core": ("autopilot.link_contract", "autopilot.model", "autopilot.core",
+                       "autopilot.errors"),
     "autopilot/protocol": (
+        "autopilot.link_contract",
         "autopilot.model",
         "autopilot.core",
         "autopilot.protocol",
         "autopilot.errors",
     ),
-    "sitl": ("autopilot.model", "autopilot.core.state", "autopilot.protocol", "autopilot.errors",
-             "sitl", "gcs_scripts"),
+    "sitl": ("autopilot.link_contract", "autopilot.model", "autopilot.core.state",
+             "autopilot.protocol", "autopilot.errors", "sitl", "gcs_scripts"),
 }
+# The SITL modules that drive the vehicle as a ground station does, and so name its modes; the
+# plant, the sensors and the MCU emulator depend on the link contract only, as the firmware will.
+SITL_GROUND_STATION_SIDE = ("sitl/runner.py", "sitl/headless.py", "sitl/__main__.py")
 PROJECT_PACKAGES = ("autopilot", "sitl", "gcs_scripts")
 
 
@@ -45,6 +54,8 @@ GENERATED = ("autopilot/protocol/dialect/reefglider_mcu.py",)
 
 
 def _modules(layer: str) -> list[Path]:
+    if layer.endswith(".py"):
+        return [ROOT / layer]
     return sorted(
         path
         for path in (ROOT / layer).rglob("*.py")
@@ -76,6 +87,17 @@ def test_lower_layers_do_not_import_higher_ones(layer: str) -> None:
         for name in _imports(path)
         if any(_matches(name, pkg) for pkg in PROJECT_PACKAGES)
         and not any(_matches(name, ok) for ok in allowed)
+    ]
+    assert not offenders, offenders
+
+
+def test_the_simulated_mcu_is_built_from_the_link_contract_not_the_core() -> None:
+    offenders = [
+        f"{path.relative_to(ROOT)} imports {name}"
+        for path in _modules("sitl")
+        if path.relative_to(ROOT).as_posix() not in SITL_GROUND_STATION_SIDE
+        for name in _imports(path)
+        if _matches(name, "autopilot.core")
     ]
     assert not offenders, offenders
 

@@ -21,9 +21,8 @@ Gains are in mm of the mixer column per unit of error for both, so the choice ne
 The allocation's one free direction (FL + BR against BL + FR moves none of Z, K, M) is always
 resolved towards the trim (`Allocation.towards`), so that the pistons never wander along it.
 
-The pistons move at about 4.8 mm/s, so set points are shaped before the PIDs see them: the depth
-follows a speed- and acceleration-limited profile that arrives at rest (`profile_step`), roll and
-pitch slew at a limited rate (`slew_step`), and the planned rates feed the derivative terms.
+The pistons move at about 4.8 mm/s, so set points are shaped before the PIDs see them
+(`autopilot.core.setpoints`), and the planned rates feed the derivative terms.
 The mixer's columns carry the paper's pattern (all four for depth, left against right for roll,
 front against back for pitch); their signs come from B so that a positive PID output makes the
 vehicle deeper, rolled right-down and pitched nose-up (FRD, DESIGN.md section 4).
@@ -38,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from autopilot.core.params import ControllerType
+from autopilot.core.setpoints import Targets
 from autopilot.model.allocation import AllocationWeights, allocate_bounded
 
 FloatArray = NDArray[np.float64]
@@ -254,71 +254,6 @@ class Allocation:
         rows = list(WRENCH_ROWS)
         result: FloatArray = self.g0[rows] + self.b[rows] @ stroke_mm
         return result
-
-
-@dataclass(frozen=True, slots=True)
-class Targets:
-    """Set points of the three axes: depth in m (positive down), roll and pitch in rad."""
-
-    depth_m: float
-    roll_rad: float
-    pitch_rad: float
-
-    def as_tuple(self) -> tuple[float, float, float]:
-        """(depth, roll, pitch)."""
-        return (self.depth_m, self.roll_rad, self.pitch_rad)
-
-
-@dataclass(frozen=True, slots=True)
-class DepthProfile:
-    """The depth set point the PID tracks on its way to the requested one.
-
-    Attributes:
-        depth_m: profiled set point, m.
-        rate_m_s: its rate, m/s (positive descending).
-    """
-
-    depth_m: float
-    rate_m_s: float
-
-
-def profile_step(
-    profile: DepthProfile, goal_m: float, dt_s: float, speed_max_m_s: float,
-    accel_max_m_s2: float,
-) -> DepthProfile:
-    """Move the set point towards `goal_m` with limited speed and acceleration, braking so as
-    to arrive at rest: a buoyancy vehicle cannot stop quickly (its pistons need seconds to
-    reverse), so the target must not ask it to.
-
-    Args:
-        profile: the set point now.
-        goal_m: the requested depth, m.
-        dt_s: time step, s.
-        speed_max_m_s: largest planned vertical speed, m/s.
-        accel_max_m_s2: largest planned vertical acceleration, m/s^2.
-
-    Returns:
-        The set point dt_s later.
-    """
-    remaining = goal_m - profile.depth_m
-    wanted = math.copysign(min(speed_max_m_s, math.sqrt(2.0 * accel_max_m_s2 * abs(remaining))),
-                           remaining)
-    change = accel_max_m_s2 * dt_s
-    rate = profile.rate_m_s + max(-change, min(change, wanted - profile.rate_m_s))
-    depth = profile.depth_m + rate * dt_s
-    if (goal_m - depth) * remaining <= 0.0:
-        return DepthProfile(goal_m, 0.0)
-    return DepthProfile(depth, rate)
-
-
-def slew_step(value: float, goal: float, dt_s: float, rate_max: float) -> tuple[float, float]:
-    """Move `value` towards `goal` at no more than `rate_max` (units/s).
-
-    Returns:
-        The new value and its rate over the step (units/s).
-    """
-    step = max(-rate_max * dt_s, min(rate_max * dt_s, goal - value))
-    return value + step, (step / dt_s if dt_s > 0.0 else 0.0)
 
 
 @dataclass(frozen=True, slots=True)

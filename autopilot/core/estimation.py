@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.core.state import McuStatus, Quad, SensorFrame, Vec3
+from autopilot.link_contract import McuStatus, Quad, SensorFrame, Vec3
 from autopilot.model.frames import quaternion_to_euler
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 

@@ -1,9 +1,11 @@
 """Failsafes: each watches one cause, acts once when it triggers, and clears when the cause clears.
 
 Theory of operation: `FailsafeMonitor.update` is called once per tick with the tick's facts
-(`FailsafeInputs`) and the parameters. For every failsafe the raw cause is computed; a cause
-with a delay (battery, maximum depth, attitude) must persist for that delay to trigger and be
-absent for the same delay to clear, the others act at once. A trigger returns one event carrying
+(`FailsafeInputs`, the sensor and link health among them) and the failsafes' settings
+(`FailsafeSettings`, built by `autopilot.core.settings` from the parameters). For every
+failsafe the raw cause is computed; a cause with a delay (battery, maximum depth, attitude)
+must persist for that delay to trigger and be absent for the same delay to clear, the others
+act at once. A trigger returns one event carrying
 the configured action (warn, hold depth or surface; an action only while armed, as in ArduSub)
 and the operator message; a clear returns one event with its message. While active a failsafe is
 listed in `active()` and in `bits()`. Disabling a failsafe (action 0) while it is active clears it.
@@ -27,10 +29,12 @@ import enum
 import math
 from dataclasses import dataclass
 
-from autopilot.core.params import FailsafeAction, ParamStore
+from autopilot.core.estimation import Estimate
+from autopilot.core.health import Health
+from autopilot.core.modes import TRAITS
+from autopilot.core.params import FailsafeAction
 from autopilot.core.state import Mode, Severity, StatusText
-
-PILOT_MODES: frozenset[Mode] = frozenset({Mode.MANUAL, Mode.STABILIZE})
+from autopilot.link_contract import SensorFrame
 
 
 class Failsafe(enum.IntEnum):
@@ -46,18 +50,6 @@ class Failsafe(enum.IntEnum):
     ATTITUDE = 7
     GCS = 8
 
-
-ACTION_PARAM: dict[Failsafe, str] = {  # the parameter holding each failsafe's action
-    Failsafe.MCU_LINK: "FS_MCU_ENABLE",
-    Failsafe.DEPTH: "FS_DEPTH_ENABLE",
-    Failsafe.IMU: "FS_IMU_ENABLE",
-    Failsafe.LEAK: "FS_LEAK_ENABLE",
-    Failsafe.BATT_LOW: "BATT_FS_LOW_ACT",
-    Failsafe.BATT_CRIT: "BATT_FS_CRT_ACT",
-    Failsafe.MAX_DEPTH: "FS_MAXD_ENABLE",
-    Failsafe.ATTITUDE: "FS_ATT_ENABLE",
-    Failsafe.GCS: "FS_GCS_ENABLE",
-}
 
 _CAUSE_TEXT: dict[Failsafe, str] = {
     Failsafe.MCU_LINK: "MCU link lost",
@@ -79,6 +71,33 @@ _ACTION_TEXT: dict[FailsafeAction, str] = {
 
 
 @dataclass(frozen=True, slots=True)
+class FailsafeSettings:
+    """What the failsafes act on (from the parameters named in the module's table).
+
+    Attributes:
+        actions: each failsafe's action (its FS_*_ENABLE / BATT_FS_*_ACT).
+        battery_low_v: BATT_LOW_VOLT (0: off).
+        battery_critical_v: BATT_CRT_VOLT (0: off).
+        battery_timer_s: BATT_LOW_TIMER, the battery causes' delay.
+        max_depth_m: MAX_DEPTH.
+        max_depth_time_s: FS_MAXD_TIME.
+        attitude_limit_rad: FS_ATT_ANGLE.
+        attitude_time_s: FS_ATT_TIME.
+        gcs_timeout_s: FS_GCS_TIMEOUT.
+    """
+
+    actions: dict[Failsafe, FailsafeAction]
+    battery_low_v: float
+    battery_critical_v: float
+    battery_timer_s: float
+    max_depth_m: float
+    max_depth_time_s: float
+    attitude_limit_rad: float
+    attitude_time_s: float
+    gcs_timeout_s: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class FailsafeInputs:
     """The facts of one tick the failsafes judge.
 
@@ -86,9 +105,7 @@ class FailsafeInputs:
         t_s: vehicle time, s.
         armed: the vehicle is armed.
         mode: the current mode.
-        mcu_link_up: the runtime's watchdog has not reported the MCU link silent.
-        depth_age_s: time since the last valid depth sample, s.
-        imu_age_s: time since the last valid IMU sample, s.
+        health: the sensors' freshness and the MCU link.
         depth_m: depth estimate, m.
         roll_rad: roll estimate, rad.
         pitch_rad: pitch estimate, rad.
@@ -101,9 +118,7 @@ class FailsafeInputs:
     t_s: float
     armed: bool
     mode: Mode
-    mcu_link_up: bool
-    depth_age_s: float
-    imu_age_s: float
+    health: Health
     depth_m: float
     roll_rad: float
     pitch_rad: float
@@ -111,6 +126,33 @@ class FailsafeInputs:
     leak: bool
     battery_v: float
     gcs_heartbeat_t_s: float | None
+
+
+def failsafe_inputs(
+    estimate: Estimate | None, frame: SensorFrame | None, *, armed: bool, mode: Mode,
+    health: Health, gcs_heartbeat_t_s: float | None,
+) -> FailsafeInputs:
+    """The facts of now from the latest estimate and frame (None before the first frame: at
+    rest at the surface, nothing valid, nothing measured)."""
+    if estimate is None or frame is None:
+        return FailsafeInputs(t_s=0.0, armed=armed, mode=mode, health=health, depth_m=0.0,
+                              roll_rad=0.0, pitch_rad=0.0, imu_valid=False, leak=False,
+                              battery_v=math.nan, gcs_heartbeat_t_s=gcs_heartbeat_t_s)
+    return FailsafeInputs(t_s=estimate.t_s, armed=armed, mode=mode, health=health,
+                          depth_m=estimate.depth_m, roll_rad=estimate.roll_rad,
+                          pitch_rad=estimate.pitch_rad, imu_valid=estimate.imu_valid,
+                          leak=frame.leak, battery_v=frame.battery_v,
+                          gcs_heartbeat_t_s=gcs_heartbeat_t_s)
+
+
+def response_mode(action: FailsafeAction, mode: Mode) -> Mode | None:
+    """The mode a triggered failsafe's action asks for in `mode` (armed), None for none:
+    SURFACE unless surfacing already, ALT_HOLD unless surfacing or holding depth already."""
+    if action is FailsafeAction.SURFACE and mode is not Mode.SURFACE:
+        return Mode.SURFACE
+    if action is FailsafeAction.HOLD_DEPTH and mode not in (Mode.SURFACE, Mode.ALT_HOLD):
+        return Mode.ALT_HOLD
+    return None
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,20 +180,20 @@ class FailsafeMonitor:
         """Active failsafes as a bit mask (1 << Failsafe value)."""
         return sum(1 << f.value for f in self._active)
 
-    def update(self, inputs: FailsafeInputs, params: ParamStore) -> list[FailsafeEvent]:
+    def update(self, inputs: FailsafeInputs, settings: FailsafeSettings) -> list[FailsafeEvent]:
         """Judge one tick.
 
         Args:
             inputs: this tick's facts.
-            params: the parameters (actions, thresholds, delays).
+            settings: the actions, thresholds and delays.
 
         Returns:
             The failsafes that triggered or cleared on this tick, in enum order.
         """
         events: list[FailsafeEvent] = []
         for failsafe in Failsafe:
-            action = FailsafeAction(int(params.value(ACTION_PARAM[failsafe])))
-            cause, delay_s = self._cause(failsafe, inputs, params)
+            action = settings.actions[failsafe]
+            cause, delay_s = self._cause(failsafe, inputs, settings)
             was_active = failsafe in self._active
             if action is FailsafeAction.DISABLED:
                 cause, delay_s = False, 0.0
@@ -182,33 +224,35 @@ class FailsafeMonitor:
         return FailsafeEvent(failsafe, True, action, text)
 
     def _cause(
-        self, failsafe: Failsafe, inputs: FailsafeInputs, params: ParamStore
+        self, failsafe: Failsafe, inputs: FailsafeInputs, settings: FailsafeSettings
     ) -> tuple[bool, float]:
         """(raw cause now, debounce delay in s)."""
-        value = params.value
         if failsafe is Failsafe.MCU_LINK:
-            return not inputs.mcu_link_up, 0.0
+            return not inputs.health.mcu_link_up, 0.0
         if failsafe is Failsafe.DEPTH:
-            return inputs.depth_age_s > value("FS_DEPTH_TIMEOUT"), 0.0
+            return not inputs.health.depth_fresh, 0.0
         if failsafe is Failsafe.IMU:
-            return inputs.imu_age_s > value("FS_IMU_TIMEOUT"), 0.0
+            return not inputs.health.imu_fresh, 0.0
         if failsafe is Failsafe.LEAK:
             return inputs.leak, 0.0
         if failsafe in (Failsafe.BATT_LOW, Failsafe.BATT_CRIT):
-            name = "BATT_LOW_VOLT" if failsafe is Failsafe.BATT_LOW else "BATT_CRT_VOLT"
-            threshold_v = value(name)
+            threshold_v = (settings.battery_low_v if failsafe is Failsafe.BATT_LOW
+                           else settings.battery_critical_v)
             low = threshold_v > 0.0 and inputs.battery_v < threshold_v
-            return low, value("BATT_LOW_TIMER")
+            return low, settings.battery_timer_s
         if failsafe is Failsafe.MAX_DEPTH:
-            return inputs.depth_m > value("MAX_DEPTH"), value("FS_MAXD_TIME")
+            return inputs.depth_m > settings.max_depth_m, settings.max_depth_time_s
         if failsafe is Failsafe.ATTITUDE:
-            limit_rad = math.radians(value("FS_ATT_ANGLE"))
-            tilted = max(abs(inputs.roll_rad), abs(inputs.pitch_rad)) > limit_rad
+            tilted = max(abs(inputs.roll_rad), abs(inputs.pitch_rad)) > settings.attitude_limit_rad
             if not inputs.imu_valid:
                 tilted = failsafe in self._active
-            return tilted, value("FS_ATT_TIME")
+            return tilted, settings.attitude_time_s
         heard = inputs.gcs_heartbeat_t_s
-        lost = heard is not None and inputs.t_s - heard > value("FS_GCS_TIMEOUT")
+        lost = heard is not None and inputs.t_s - heard > settings.gcs_timeout_s
         if failsafe not in self._active:
-            lost = lost and inputs.armed and inputs.mode in PILOT_MODES
+            lost = lost and inputs.armed and TRAITS[inputs.mode].pilot_driven
         return lost, 0.0
+
+    def acting(self, settings: FailsafeSettings) -> tuple[Failsafe, ...]:
+        """The active failsafes whose action holds depth or surfaces, in enum order."""
+        return tuple(f for f in self.active() if settings.actions[f] >= FailsafeAction.HOLD_DEPTH)

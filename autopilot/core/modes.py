@@ -1,4 +1,7 @@
-"""Flight-mode transitions as one table (h11 `_state.py` style).
+"""The modes' traits and their transitions, each as one table (h11 `_state.py` style).
+
+`TRAITS` says what each mode is: closed loop (PIDs run), has a depth target, hovers (the pistons
+may be held still once settled), pilot-driven (the sticks command it, so a lost GCS matters).
 
 Theory of operation: every (current mode, requested mode) pair has an entry in `TRANSITIONS`.
 An entry accepts the change provided the sensors the new mode needs are healthy
@@ -17,6 +20,33 @@ import itertools
 from dataclasses import dataclass
 
 from autopilot.core.state import Decision, Mode
+
+
+@dataclass(frozen=True, slots=True)
+class ModeTraits:
+    """What a mode does.
+
+    Attributes:
+        closed_loop: the PIDs run (attitude targets, at least).
+        depth_target: a depth is held (reported as the target depth).
+        hovers: the pistons are held still once depth and attitude have settled.
+        pilot_driven: the pilot's sticks command it.
+    """
+
+    closed_loop: bool = False
+    depth_target: bool = False
+    hovers: bool = False
+    pilot_driven: bool = False
+
+
+TRAITS: dict[Mode, ModeTraits] = {
+    Mode.MANUAL: ModeTraits(pilot_driven=True),
+    Mode.STABILIZE: ModeTraits(closed_loop=True, pilot_driven=True),
+    Mode.ALT_HOLD: ModeTraits(closed_loop=True, depth_target=True, hovers=True),
+    Mode.GUIDED: ModeTraits(closed_loop=True, depth_target=True, hovers=True),
+    Mode.AUTO: ModeTraits(closed_loop=True, depth_target=True, hovers=True),
+    Mode.SURFACE: ModeTraits(),
+}
 
 
 class Requirement(enum.Enum):

@@ -25,14 +25,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from autopilot.core.state import (
+from autopilot.errors import LocalLinkError
+from autopilot.link_contract import (
     CommandFlags,
     ImuCalibration,
     McuStatus,
     PistonCommand,
     SensorFrame,
 )
-from autopilot.errors import LocalLinkError
 from autopilot.protocol.dialect import reefglider_mcu as dialect
 from autopilot.protocol.mavlink_codec import MavlinkCodec, MavlinkMessage, ParseResult
 

@@ -17,8 +17,9 @@ this module only moves bytes and time between them and the OS:
 - Tasks in the one TaskGroup: the serial link (reconnecting), the PM reporter, the persister,
   the log flusher. Timers and transports are callbacks owned by this object.
 
-Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the pistons are told
-to HOLD, as the answer to the next sensor frame (the MCU accepts only a command for a tick it
+Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the core is asked
+to HOLD (`Autopilot.request_hold`), so the answer to the next sensor frame tells the pistons to
+HOLD and the tick log records that command (the MCU accepts only a command for a tick it
 has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
 and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
 closed; then the persister and the log flusher finish their last writes and the files close.
@@ -46,7 +47,7 @@ import logging
 import signal
 import subprocess
 from collections.abc import Hashable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
 
@@ -251,6 +252,7 @@ class Daemon:
 
     async def _hold_pistons(self) -> None:
         """Answer the next sensor frame with HOLD (see the module docstring)."""
+        self.autopilot.request_hold()
         self._hold_requested = True
         try:
             await asyncio.wait_for(self._hold_sent.wait(), HOLD_WAIT_S)
@@ -283,7 +285,6 @@ class Daemon:
                     result = self.autopilot.tick(event.frame)
                     command = result.command
                     if self._hold_requested and not self._hold_sent.is_set():
-                        command = replace(self.autopilot.hold_command(), tick=command.tick)
                         logger.info("pistons told to HOLD at %s mm",
                                     ", ".join(f"{mm:.1f}" for mm in command.target_mm))
                         self._hold_sent.set()

@@ -7,7 +7,8 @@ import math
 
 from autopilot.core.autopilot import Autopilot, TickResult
 from autopilot.core.params import ParamStore, default_param_specs
-from autopilot.core.state import ImuCalibration, McuStatus, Mode, SensorFrame
+from autopilot.core.state import Mode
+from autopilot.link_contract import ImuCalibration, McuStatus, SensorFrame
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 from autopilot.model.vehicle import load_vehicle
 

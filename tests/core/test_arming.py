@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.state import CommandFlags, ImuCalibration, McuStatus, Mode, Severity
+from autopilot.core.state import Mode, Severity
+from autopilot.link_contract import CommandFlags, ImuCalibration, McuStatus
 from tests.core.fakes import Rig
 
 

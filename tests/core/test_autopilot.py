@@ -10,15 +10,8 @@ import pytest
 
 from autopilot.core.autopilot import Autopilot, TickRecord
 from autopilot.core.params import ParamStore, default_param_specs
-from autopilot.core.state import (
-    CommandFlags,
-    McuStatus,
-    MissionItem,
-    Mode,
-    Severity,
-    StatusText,
-    SystemState,
-)
+from autopilot.core.state import MissionItem, Mode, Severity, StatusText, SystemState
+from autopilot.link_contract import CommandFlags, McuStatus
 from autopilot.model.vehicle import load_vehicle
 from tests.core.fakes import RHO, SURFACE_PA, Rig
 
@@ -201,3 +194,19 @@ def test_hover_holds_the_pistons_still_and_resumes_on_drift_or_new_target() -> N
     rig.depth_m = 1.5
     rig.run(60.0)
     assert rig.run(0.02).record.hovering == 0, "HOVER_BAND 0 never hovers"
+
+
+def test_request_hold_answers_every_later_frame_with_hold_where_the_pistons_are() -> None:
+    rig = Rig()
+    rig.armed_in(Mode.ALT_HOLD, depth_m=1.0)
+    armed = rig.run(0.02)
+    assert armed.command.flags == CommandFlags.ARMED
+    rig.autopilot.request_hold()
+    for _ in range(3):
+        held = rig.run(0.02, piston_mm=(60.0, 61.0, 62.0, 63.0))
+        assert held.command.flags == CommandFlags.HOLD
+        assert held.command.target_mm == (60.0, 61.0, 62.0, 63.0)
+        record = held.record
+        assert record.cmd_flags == int(CommandFlags.HOLD), "the record has what is sent"
+        assert (record.cmd_fl_mm, record.cmd_fr_mm) == (60.0, 63.0)
+    assert rig.autopilot.status().armed, "holding for a shutdown is not disarming"

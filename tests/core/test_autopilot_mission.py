@@ -10,7 +10,8 @@ import math
 import pytest
 
 from autopilot.core.mission_items import Frame, MissionCommand
-from autopilot.core.state import McuStatus, MissionItem, Mode
+from autopilot.core.state import MissionItem, Mode
+from autopilot.link_contract import McuStatus
 from tests.core.fakes import Rig
 
 DEG = math.pi / 180.0

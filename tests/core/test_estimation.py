@@ -13,7 +13,7 @@ from autopilot.core.estimation import (
     estimate_step,
     recapture_surface,
 )
-from autopilot.core.state import McuStatus
+from autopilot.link_contract import McuStatus
 from autopilot.model.frames import quaternion_to_euler
 from tests.core.fakes import RHO, SURFACE_PA, frame, quat_from_euler
 

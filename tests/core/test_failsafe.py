@@ -8,8 +8,11 @@ import math
 import pytest
 
 from autopilot.core.failsafe import Failsafe, FailsafeInputs, FailsafeMonitor
+from autopilot.core.health import Health
 from autopilot.core.params import FailsafeAction, ParamStore, default_param_specs
-from autopilot.core.state import CommandFlags, McuStatus, Mode, Severity
+from autopilot.core.settings import failsafe_settings
+from autopilot.core.state import Mode, Severity
+from autopilot.link_contract import CommandFlags, McuStatus
 from tests.core.fakes import RHO, SURFACE_PA, Rig
 
 GRAVITY = 9.80665
@@ -135,8 +138,9 @@ def test_max_depth_surfaces() -> None:
 
 
 def _inputs(t_s: float, **changes: object) -> FailsafeInputs:
-    base = FailsafeInputs(t_s=t_s, armed=True, mode=Mode.ALT_HOLD, mcu_link_up=True,
-                          depth_age_s=0.0, imu_age_s=0.0, depth_m=1.0, roll_rad=0.0,
+    base = FailsafeInputs(t_s=t_s, armed=True, mode=Mode.ALT_HOLD,
+                          health=Health(imu_fresh=True, depth_fresh=True, mcu_link_up=True),
+                          depth_m=1.0, roll_rad=0.0,
                           pitch_rad=0.0, imu_valid=True, leak=False, battery_v=12.0,
                           gcs_heartbeat_t_s=None)
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
@@ -145,19 +149,20 @@ def _inputs(t_s: float, **changes: object) -> FailsafeInputs:
 def test_delayed_cause_must_persist_to_trigger_and_be_absent_to_clear() -> None:
     params = ParamStore(default_param_specs())
     params.set("FS_MAXD_TIME", 2.0)
+    settings = failsafe_settings(params)
     monitor = FailsafeMonitor()
-    assert monitor.update(_inputs(0.0, depth_m=10.5), params) == []
-    assert monitor.update(_inputs(1.0, depth_m=9.5), params) == [], "a blip resets the timer"
-    assert monitor.update(_inputs(1.5, depth_m=10.5), params) == []
-    assert monitor.update(_inputs(3.4, depth_m=10.5), params) == []
-    (event,) = monitor.update(_inputs(3.5, depth_m=10.5), params)
+    assert monitor.update(_inputs(0.0, depth_m=10.5), settings) == []
+    assert monitor.update(_inputs(1.0, depth_m=9.5), settings) == [], "a blip resets the timer"
+    assert monitor.update(_inputs(1.5, depth_m=10.5), settings) == []
+    assert monitor.update(_inputs(3.4, depth_m=10.5), settings) == []
+    (event,) = monitor.update(_inputs(3.5, depth_m=10.5), settings)
     assert event.failsafe is Failsafe.MAX_DEPTH and event.triggered
     assert event.action is FailsafeAction.SURFACE
     assert monitor.bits() == 1 << Failsafe.MAX_DEPTH.value
-    assert monitor.update(_inputs(4.0, depth_m=10.5), params) == [], "acts once"
-    assert monitor.update(_inputs(5.0, depth_m=9.0), params) == []
-    assert monitor.update(_inputs(6.9, depth_m=9.0), params) == []
-    (cleared,) = monitor.update(_inputs(7.0, depth_m=9.0), params)
+    assert monitor.update(_inputs(4.0, depth_m=10.5), settings) == [], "acts once"
+    assert monitor.update(_inputs(5.0, depth_m=9.0), settings) == []
+    assert monitor.update(_inputs(6.9, depth_m=9.0), settings) == []
+    (cleared,) = monitor.update(_inputs(7.0, depth_m=9.0), settings)
     assert not cleared.triggered and cleared.message.text == "Failsafe cleared: max depth exceeded"
     assert monitor.active() == ()
 

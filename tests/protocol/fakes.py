@@ -20,7 +20,6 @@ from pymavlink.dialects.v20 import all as mavall
 
 from autopilot.core.state import (
     Decision,
-    ImuCalibration,
     MissionItem,
     Mode,
     StatusText,
@@ -28,6 +27,7 @@ from autopilot.core.state import (
     VehicleStatus,
 )
 from autopilot.errors import ParamError
+from autopilot.link_contract import ImuCalibration
 from autopilot.protocol.gcs.wire_extras import ExtraMessage
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega, common
 
-from autopilot.core.state import CommandFlags, McuStatus, PistonCommand
 from autopilot.errors import LocalLinkError
+from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand
 from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 from autopilot.protocol.mcu_link import (

@@ -10,7 +10,7 @@ from __future__ import annotations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from autopilot.core.state import CommandFlags, McuStatus, PistonCommand
+from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand
 from autopilot.protocol.mcu_link import (
     CrcError,
     GarbageBytes,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from autopilot.core.state import CommandFlags, McuStatus, PistonCommand
 from autopilot.errors import LocalLinkError
+from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand
 from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 from autopilot.protocol.mcu_link import (

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 
-from autopilot.core.state import ImuCalibration, McuStatus, PistonCommand, SensorFrame
+from autopilot.link_contract import ImuCalibration, McuStatus, PistonCommand, SensorFrame
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 from sitl.mcu_emulator import McuEmulator
 

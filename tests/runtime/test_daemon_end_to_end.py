@@ -15,7 +15,8 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.core.autopilot import TickRecord
-from autopilot.core.state import CommandFlags, Mode
+from autopilot.core.state import Mode
+from autopilot.link_contract import CommandFlags
 from tests.runtime.harness import DaemonProcess, McuPlayer
 
 UNKNOWN_COMMAND = 42_424
@@ -122,6 +123,10 @@ def test_ground_station_flies_the_real_daemon(mcu: McuPlayer, gcs: Any, tmp_path
     assert len(rows) >= 50
     assert np.all(np.diff(rows[:, columns.index("tick")]) >= 1)  # in order, none twice
     np.testing.assert_allclose(rows[-1, columns.index("depth_m")], 0.5, atol=0.005)
+    (held,) = rows[rows[:, columns.index("tick")] == hold.tick]  # the log has what was sent
+    assert int(held[columns.index("cmd_flags")]) == int(CommandFlags.HOLD)
+    sent_mm = [held[columns.index(f"cmd_{name}_mm")] for name in ("fl", "bl", "br", "fr")]
+    np.testing.assert_allclose(sent_mm, hold.target_mm, atol=1e-3)
 
     records = [json.loads(line) for line in (run_dir / "pm.jsonl").read_text().splitlines()]
     assert records[-1]["type"] == "RUN"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from autopilot.core.state import ImuCalibration, McuStatus, SensorFrame
+from autopilot.link_contract import ImuCalibration, McuStatus, SensorFrame
 from autopilot.protocol.gcs_endpoint import VehicleIdentity
 from autopilot.protocol.mcu_link import AUTOPILOT_COMPONENT_ID
 from autopilot.runtime import daemon as daemon_module

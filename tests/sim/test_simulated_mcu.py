@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from autopilot.core.state import CommandFlags, McuStatus
+from autopilot.link_contract import CommandFlags, McuStatus
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 from sitl.plant import PlantConfig
 from sitl.sensors import PRESSURE_OFFSET_SIGMA_PA, SensorFaults, pressure_noise_pa

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
 from sitl.runner import DaemonChoice, RunnerConfig, run
 from sitl.truth import TRUTH_COLUMNS

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
 from gcs_scripts.formats import read_mission
 from tests.sitl_runner.fake_vehicle import FakeVehicle

@@ -9,7 +9,7 @@ import re
 import select
 from pathlib import Path
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
 from tests.sitl_runner.runner_process import RunnerProcess
 

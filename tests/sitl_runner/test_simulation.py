@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
 from sitl.faults import FaultyLine, LinkFaults
