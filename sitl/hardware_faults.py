@@ -35,7 +35,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from autopilot.core.state import PISTON_NAMES, SensorFrame
+from autopilot.link_contract import PISTON_NAMES, SensorFrame
 
 
 class FaultKind(enum.Enum):
