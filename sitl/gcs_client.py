@@ -22,6 +22,7 @@ from typing import Any, cast
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.protocol.mavlink_codec import MavlinkCodec
+from gcs_scripts.link import enum_name
 from gcs_scripts.mission_files import Item
 
 GCS_SYSTEM_ID = 255
@@ -153,7 +154,7 @@ class GcsClient(asyncio.DatagramProtocol):
         try:
             return await asyncio.wait_for(future, timeout_s)
         except TimeoutError:
-            raise GcsTimeout(f"no COMMAND_ACK for {_command_name(command)} within "
+            raise GcsTimeout(f"no COMMAND_ACK for {enum_name('MAV_CMD', command)} within "
                              f"{timeout_s:g} s") from None
         finally:
             self._acks.pop(command, None)
@@ -257,11 +258,6 @@ class _Upload:
     result: int | None = None
     changed: asyncio.Event = field(default_factory=asyncio.Event)
     last_sent: int = -1
-
-
-def _command_name(command: int) -> str:
-    entry = mavlink.enums["MAV_CMD"].get(command)
-    return entry.name if entry is not None else f"MAV_CMD({command})"
 
 
 _HANDLERS: dict[str, Callable[[GcsClient, Any], None]] = {

@@ -28,6 +28,7 @@ from typing import Protocol
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.core.state import Mode
+from gcs_scripts.link import enum_name
 from gcs_scripts.mission_files import Item
 from sitl.gcs_client import GcsClient
 
@@ -133,7 +134,7 @@ async def fly(gcs: GcsClient, actions: GcsActions, clock: VehicleClock, gate: Ga
             result = await _answer(gcs.upload_mission(actions.mission, COMMAND_TIMEOUT_S))
         if result != mavlink.MAV_MISSION_ACCEPTED:
             raise ActionRefused(f"mission upload of {actions.mission_file} refused: "
-                                f"{_enum_name('MAV_MISSION_RESULT', result)}")
+                                f"{enum_name('MAV_MISSION_RESULT', result)}")
         say(f"mission: uploaded {len(actions.mission)} items from {actions.mission_file}")
     if actions.mode is not None:
         await _command(gcs, gate, mavlink.MAV_CMD_DO_SET_MODE,
@@ -205,7 +206,7 @@ async def _command(gcs: GcsClient, gate: Gate, command: int, params: Sequence[fl
     with gate.held():
         result = await _answer(gcs.command(command, params, COMMAND_TIMEOUT_S))
     if result != mavlink.MAV_RESULT_ACCEPTED:
-        raise ActionRefused(f"{what} refused: {_enum_name('MAV_RESULT', result)}")
+        raise ActionRefused(f"{what} refused: {enum_name('MAV_RESULT', result)}")
 
 
 async def _arm(gcs: GcsClient, clock: VehicleClock, gate: Gate) -> None:
@@ -218,11 +219,6 @@ async def _arm(gcs: GcsClient, clock: VehicleClock, gate: Gate) -> None:
             return
         if clock.t_s + ARM_RETRY_PERIOD_S > give_up_s:
             raise ActionRefused(f"arming refused for {ARM_RETRY_S:g} s of vehicle time "
-                                f"(last answer {_enum_name('MAV_RESULT', result)}; the "
+                                f"(last answer {enum_name('MAV_RESULT', result)}; the "
                                 "vehicle's PreArm message says why)")
         await clock.wait_until(clock.t_s + ARM_RETRY_PERIOD_S)
-
-
-def _enum_name(enum: str, value: int) -> str:
-    entry = mavlink.enums[enum].get(value)
-    return entry.name if entry is not None else f"{enum}({value})"
