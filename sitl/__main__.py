@@ -13,8 +13,10 @@ from pathlib import Path
 
 from autopilot.core.state import Mode
 from autopilot.errors import VehicleFileError
+from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
+from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
 from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
@@ -26,8 +28,6 @@ from sitl.runner import (
     RunnerConfig,
     run,
 )
-
-WATER_DENSITY_KG_M3 = {"fresh": 997.0, "salt": 1025.0}
 
 EPILOG = """examples:
   reefglider-sitl                                   floating at the surface, real time, Ctrl-C stops
@@ -79,13 +79,10 @@ def _probability(text: str) -> float:
 
 
 def _water(text: str) -> float:
-    if text in WATER_DENSITY_KG_M3:
-        return WATER_DENSITY_KG_M3[text]
-    value = _number(text)
-    if not 900.0 <= value <= 1100.0:
-        raise argparse.ArgumentTypeError(f"{text!r}: use fresh, salt, or a density in "
-                                         "900..1100 kg/m^3")
-    return value
+    try:
+        return parse_water_density(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -144,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="simulated seconds to run, then exit 0 (default: until Ctrl-C)")
     run.add_argument("--vehicle", type=Path, metavar="FILE",
                      help="vehicle TOML (default: the packaged reefglider.toml)")
-    run.add_argument("--water", type=_water, default=997.0, metavar="fresh|salt|KG_M3",
+    run.add_argument("--water", type=_water, default=FRESH_WATER_KG_M3, metavar="fresh|salt|KG_M3",
                      help="water density: fresh 997, salt 1025, or kg/m^3 (default fresh)")
     run.add_argument("--start-depth", type=_non_negative, metavar="M",
                      help="starting depth in m (default: floating at the surface)")

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from autopilot.model.hydrostatics import GRAVITY_M_S2, restoring_wrench
+from autopilot.model.hydrostatics import FRESH_WATER_KG_M3, GRAVITY_M_S2, restoring_wrench
 from autopilot.model.mass import centre_of_mass_m, inertia_about_com_kg_m2, total_mass_kg
 from autopilot.model.vehicle import Part, PistonSpec, VehicleModel
 from sitl.dynamics import FloorContact, RigidBody, rigid_body_mass_matrix
@@ -74,7 +74,7 @@ class PlantConfig:
         substeps: RK4 steps per `step` call (1 is enough for the 20 ms tick; see sitl.dynamics).
     """
 
-    water_density_kg_m3: float = 997.0
+    water_density_kg_m3: float = FRESH_WATER_KG_M3
     current_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     floor_depth_m: float | None = 3.0
     perturbation: Perturbation = Perturbation()

@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.core.state import Mode
+from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from autopilot.model.vehicle import load_vehicle
 from sitl.faults import FaultyLine, LinkFaults
 from sitl.gcs_client import GcsClient
@@ -135,7 +136,7 @@ class RunnerConfig:
     seed: int = 0
     duration_s: float | None = None
     vehicle_file: Path | None = None
-    water_density_kg_m3: float = 997.0
+    water_density_kg_m3: float = FRESH_WATER_KG_M3
     start_depth_m: float | None = None
     truth_file: Path | None = None
     faults: LinkFaults = LinkFaults()

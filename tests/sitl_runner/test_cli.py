@@ -9,6 +9,7 @@ import pytest
 
 from autopilot.core.state import Mode
 from sitl.__main__ import build_parser, config_from_args
+from sitl.environment import parse_water_density
 from sitl.runner import DEFAULT_GCS_URL, DaemonChoice, RunnerConfig, daemon_argv
 
 
@@ -88,3 +89,10 @@ def test_daemon_command_line_passes_gcs_dirs_vehicle_and_sysid() -> None:
     assert argv[3:] == ["--serial", "/dev/pts/9", "--gcs", "udpin:0.0.0.0:14550",
                         "--gcs", "udpout:127.0.0.1:40000", "--data-dir", "d", "--log-dir", "l",
                         "--sysid", "3", "--mcu-timeout", "2", "--vehicle", "v.toml"]
+
+
+def test_water_is_parsed_by_the_environment_module(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _config("--water", "Salt").water_density_kg_m3 == parse_water_density("salt")
+    with pytest.raises(SystemExit):
+        _config("--water", "brackish")
+    assert "water must be 'fresh', 'salt' or a density in kg/m^3" in capsys.readouterr().err
