@@ -49,7 +49,12 @@ from autopilot.protocol.gcs.requests import (
 )
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
-from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot, mission_current
+from autopilot.protocol.gcs.telemetry import (
+    BUILDERS,
+    STANDARD_MODES,
+    Snapshot,
+    mission_current,
+)
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
 LONG_COMMAND_TIMEOUT_S = 5.0
@@ -171,7 +176,8 @@ def mode_from_set_mode(base_mode: float, custom_mode: float, sub_mode: float) ->
 
 _MODE_NUMBERS = frozenset(int(mode) for mode in Mode)
 
-_STANDARD_TO_MODE: dict[int, Mode] = {4: Mode.ALT_HOLD, 5: Mode.SURFACE, 6: Mode.AUTO}
+_STANDARD_TO_MODE: dict[int, Mode] = {standard: mode for mode, standard in STANDARD_MODES.items()}
+"""MAV_CMD_DO_SET_STANDARD_MODE's modes: the inverse of what HEARTBEAT-side reports say."""
 
 
 class CommandService:
