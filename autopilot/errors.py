@@ -1,8 +1,8 @@
 """The project's exception tree.
 
-Local misuse (a caller breaking a contract) and remote misbehaviour (bytes or requests from
-the other end) are different kinds of error, as in h11: the first is a bug here, the second is
-counted, reported and survived.
+Local misuse (a caller breaking a contract) is an error raised here, as in h11: a bug in the
+caller. Remote misbehaviour (bytes or requests from the other end) is not raised: it is counted,
+reported and survived where it arrives.
 """
 
 
@@ -20,10 +20,6 @@ class LinkError(AutopilotError):
 
 class LocalLinkError(LinkError):
     """This side used a link object wrongly (a bug in the caller)."""
-
-
-class RemoteLinkError(LinkError):
-    """The other end sent something that breaks the protocol."""
 
 
 class ParamError(AutopilotError):

@@ -101,8 +101,9 @@ class VehicleApi(Protocol):
         (DO_SET_MISSION_CURRENT param2 = 1)."""
         ...
 
-    def start_mission(self, first: int, last: int) -> Decision:
-        """MAV_CMD_MISSION_START: switch to AUTO and run from `first`."""
+    def start_mission(self, first: int) -> Decision:
+        """MAV_CMD_MISSION_START: switch to AUTO and run from `first` to the mission's end (or
+        its DO_JUMPs; MAVLink's last item, param2, is not used, as in ArduPilot)."""
         ...
 
     def pause_mission(self) -> Decision:

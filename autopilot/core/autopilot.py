@@ -360,9 +360,9 @@ class Autopilot:
         was running is abandoned, not reached); `reset_jumps` refills the DO_JUMP counters."""
         return self._mission.set_current(seq, now_of(self._estimator.estimate), reset_jumps)
 
-    def start_mission(self, first: int, last: int) -> Decision:
-        """MISSION_START: run the stored mission in AUTO from item `first`, afresh (`last` is
-        MAVLink's and not used: a mission runs to its end or its DO_JUMPs)."""
+    def start_mission(self, first: int) -> Decision:
+        """MISSION_START: run the stored mission in AUTO from item `first`, afresh, to its end
+        (or its DO_JUMPs)."""
         return self._start(first)
 
     def pause_mission(self) -> Decision:

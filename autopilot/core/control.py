@@ -6,8 +6,8 @@ changes) through a first-order filter, the integrator stored as its contribution
 conditional integration as anti-windup: while the allocation reports that an axis could not be
 met in one direction, the integrator does not grow further in that direction.
 
-`AttitudeDepthController` holds the three PIDs and turns their outputs into piston strokes in one
-of two ways (`ControllerType`, parameter CTRL_TYPE):
+`controller_step` runs the three PIDs and turns their outputs into piston strokes in one of two
+ways (`ControllerType`, parameter CTRL_TYPE):
 
 - PAPER_MIXER (section IV of the paper): u_total = u_OL + M v with u_OL = pinv(B)(0 - g0) and M the
   paper's mixer. u_total is not sent as is: the bounded allocation is asked for the feasible

@@ -13,20 +13,6 @@ import asyncio
 import os
 import resource
 import time
-from typing import Protocol
-
-
-class Clock(Protocol):
-    """Monotonic seconds for the sans-IO objects, plus the offset to Unix time."""
-
-    def now(self) -> float:
-        """Monotonic time, s."""
-        ...
-
-    @property
-    def unix_offset_s(self) -> float:
-        """Unix time minus `now()`, s (fixed for the run)."""
-        ...
 
 
 class LoopClock:

@@ -380,7 +380,7 @@ class Daemon:
         self._channel_transport.pop(channel, None)
         self.endpoint.remove_channel(channel)
 
-    def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None:
+    def data_received(self, channel: GcsChannel, data: bytes) -> None:
         """A bounded slice of a partner's bytes, from the inbox."""
         now = self._clock.now()
         self._gcs_faults.guard("ground-station input",

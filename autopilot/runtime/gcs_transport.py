@@ -73,7 +73,7 @@ class ChannelSink(Protocol):
 
     def channel_closed(self, channel: GcsChannel) -> None: ...
 
-    def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None: ...
+    def data_received(self, channel: GcsChannel, data: bytes) -> None: ...
 
 
 @dataclass(slots=True)
@@ -112,13 +112,12 @@ class GcsInbox:
         self._budget = budget_bytes
         self._limit = limit_bytes
         self._pending: OrderedDict[GcsChannel, bytearray] = OrderedDict()
-        self._arrival: dict[GcsChannel, float] = {}
         self._paused: dict[GcsChannel, _Flow] = {}
         self._scheduled = False
         self.counters: dict[GcsChannel, ChannelCounters] = {}
 
-    def put(self, channel: GcsChannel, data: bytes, now: float, flow: _Flow | None = None) -> None:
-        """Queue bytes from `channel` that arrived at monotonic `now` (s).
+    def put(self, channel: GcsChannel, data: bytes, flow: _Flow | None = None) -> None:
+        """Queue bytes from `channel`.
 
         A datagram that would take the channel past the limit is dropped; a stream (`flow`
         given) is paused instead, and resumed when its backlog is below half the limit.
@@ -130,7 +129,6 @@ class GcsInbox:
             return
         backlog += data
         counters.received += len(data)
-        self._arrival.setdefault(channel, now)
         if flow is not None and len(backlog) > self._limit and flow.pause(channel):
             self._paused[channel] = flow
         if not self._scheduled:
@@ -144,7 +142,6 @@ class GcsInbox:
     def forget(self, channel: GcsChannel) -> None:
         """Drop what a closed channel left undrained."""
         self._pending.pop(channel, None)
-        self._arrival.pop(channel, None)
         self._paused.pop(channel, None)
         self.counters.pop(channel, None)
 
@@ -157,17 +154,14 @@ class GcsInbox:
             del backlog[:budget]
             budget -= len(chunk)
             self._pending.move_to_end(channel)
-            now = self._arrival.pop(channel)
-            if backlog:
-                self._arrival[channel] = now
-            else:
+            if not backlog:
                 del self._pending[channel]
             flow = self._paused.get(channel)
             if flow is not None and len(backlog) < self._limit // 2:
                 del self._paused[channel]
                 flow.resume(channel)
             if chunk:
-                self._sink.data_received(channel, chunk, now)
+                self._sink.data_received(channel, chunk)
         if self._pending and not self._scheduled:
             self._scheduled = True
             self._loop.call_soon(self._drain)
@@ -267,7 +261,7 @@ class UdpOut(_UdpBase):
     def datagram(self, data: bytes, peer: tuple[str, int]) -> None:
         channel = next(iter(self._peers), None)
         if channel is not None:
-            self._inbox.put(channel, data, self._loop.time())
+            self._inbox.put(channel, data)
 
 
 class UdpIn(_UdpBase):
@@ -280,7 +274,6 @@ class UdpIn(_UdpBase):
         self._transport = transport
 
     def datagram(self, data: bytes, peer: tuple[str, int]) -> None:
-        now = self._loop.time()
         channel = next((ch for ch, address in self._peers.items() if address == peer), None)
         if channel is None:
             if len(self._peers) >= MAX_UDP_PEERS:
@@ -293,7 +286,7 @@ class UdpIn(_UdpBase):
             self._sink.channel_opened(channel)
         else:
             self._peers.move_to_end(channel)
-        self._inbox.put(channel, data, now)
+        self._inbox.put(channel, data)
 
 
 class _StreamProtocol(asyncio.Protocol):
@@ -331,6 +324,11 @@ class TcpIn:
             lambda: _StreamProtocol(self), self.url.host, self.url.port)
 
     @property
+    def listening(self) -> bool:
+        """`open` has finished: the socket accepts connections."""
+        return self._server is not None
+
+    @property
     def local_address(self) -> tuple[str, int]:
         """The listening socket's (host, port)."""
         assert self._server is not None
@@ -344,7 +342,7 @@ class TcpIn:
         return channel
 
     def received(self, channel: GcsChannel, data: bytes) -> None:
-        self._inbox.put(channel, data, self._loop.time(), flow=self)
+        self._inbox.put(channel, data, flow=self)
 
     def disconnected(self, channel: GcsChannel) -> None:
         if self._connections.pop(channel, None) is not None:

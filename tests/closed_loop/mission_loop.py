@@ -63,7 +63,7 @@ class MissionLoop(Loop):
         self.step(BOOT_S)
         assert self.autopilot.replace_mission(self.items).accepted
         assert self.autopilot.request_arm(True, False).accepted
-        decision = self.autopilot.start_mission(0, 0)
+        decision = self.autopilot.start_mission(0)
         assert decision.accepted, decision.reason
 
     def step(self, seconds: float) -> None:

@@ -58,7 +58,7 @@ def test_auto_and_missions() -> None:
     assert rig.autopilot.set_mission_current(2).accepted
     assert rig.autopilot.status().mission_current == 2
     assert rig.autopilot.set_mission_current(3).reason == "no mission item 3 (mission has 3)"
-    assert rig.autopilot.start_mission(0, 2).reason == "AUTO: arm first"
+    assert rig.autopilot.start_mission(0).reason == "AUTO: arm first"
     assert rig.autopilot.drain_items_reached() == []
 
 

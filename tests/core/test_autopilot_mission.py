@@ -54,7 +54,7 @@ def reached_times(rig: Rig, seconds: float) -> list[tuple[int, float]]:
 
 def test_mission_start_runs_the_items_in_order_then_surfaces() -> None:
     rig = armed_with()
-    assert rig.autopilot.start_mission(0, 0).accepted
+    assert rig.autopilot.start_mission(0).accepted
     assert rig.texts() == ["Mission started at item 0"]
     rig.run(1.0)
     status = rig.autopilot.status()
@@ -79,7 +79,7 @@ def test_mission_start_runs_the_items_in_order_then_surfaces() -> None:
 def test_attitude_leg_targets_are_clipped_to_angle_max_and_logged() -> None:
     mission = (item(0, MissionCommand.NAV_ATTITUDE_TIME, p1=5.0, p2=25.0, p3=-5.0),)
     rig = armed_with(mission, ANGLE_MAX=20.0)
-    assert rig.autopilot.start_mission(0, 0).accepted
+    assert rig.autopilot.start_mission(0).accepted
     record = rig.run(1.0).record
     status = rig.autopilot.status()
     assert status.target_roll_rad == pytest.approx(20.0 * DEG)
@@ -103,11 +103,11 @@ def test_mode_auto_starts_at_the_current_item_and_after_the_end_from_the_start()
 def test_refusals_name_the_reason() -> None:
     rig = Rig()
     rig.run(0.5)
-    assert rig.autopilot.start_mission(0, 0).reason == "AUTO: arm first"
+    assert rig.autopilot.start_mission(0).reason == "AUTO: arm first"
     assert rig.autopilot.request_arm(True, False).accepted
-    assert rig.autopilot.start_mission(0, 0).reason == "AUTO: no mission stored"
+    assert rig.autopilot.start_mission(0).reason == "AUTO: no mission stored"
     assert rig.autopilot.replace_mission(MISSION).accepted
-    assert rig.autopilot.start_mission(5, 0).reason == "AUTO: no mission item 5 (mission has 3)"
+    assert rig.autopilot.start_mission(5).reason == "AUTO: no mission item 5 (mission has 3)"
     rig.texts()
     assert rig.autopilot.request_mode(Mode.AUTO).accepted
     assert rig.autopilot.request_mode(Mode.MANUAL).accepted
@@ -121,7 +121,7 @@ def test_refusals_name_the_reason() -> None:
 
 def test_a_running_mission_cannot_be_replaced() -> None:
     rig = armed_with()
-    assert rig.autopilot.start_mission(0, 0).accepted
+    assert rig.autopilot.start_mission(0).accepted
     assert rig.autopilot.replace_mission(()).reason == (
         "mission running: leave AUTO before replacing it")
     assert rig.autopilot.mission_items() == MISSION
@@ -129,7 +129,7 @@ def test_a_running_mission_cannot_be_replaced() -> None:
 
 def test_pause_holds_the_measured_depth_level_and_resume_finishes_the_item() -> None:
     rig = armed_with(depth_m=1.2)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     rig.run(3.0)
     rig.depth_m = 1.3
     rig.run(3.0)  # the estimate follows the reading
@@ -151,7 +151,7 @@ def test_pause_holds_the_measured_depth_level_and_resume_finishes_the_item() -> 
 
 def test_alt_hold_and_auto_requests_pause_and_resume_as_mavsdk_does() -> None:
     rig = armed_with(depth_m=1.2)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     rig.run(2.0)
     assert rig.autopilot.request_mode(Mode.ALT_HOLD).accepted
     rig.run(5.0)
@@ -163,7 +163,7 @@ def test_alt_hold_and_auto_requests_pause_and_resume_as_mavsdk_does() -> None:
 
 def test_another_mode_ends_a_paused_mission() -> None:
     rig = armed_with(depth_m=1.2)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     assert rig.autopilot.pause_mission().accepted
     assert rig.autopilot.request_mode(Mode.GUIDED).accepted
     assert "Mission stopped at item 1" in rig.texts()
@@ -179,7 +179,7 @@ def test_set_current_jumps_and_can_refill_the_jump_counters() -> None:
         item(3, MissionCommand.CONDITION_DELAY, p1=5.0),
     )
     rig = armed_with(mission)
-    assert rig.autopilot.start_mission(0, 0).accepted
+    assert rig.autopilot.start_mission(0).accepted
     assert [seq for seq, _ in reached_times(rig, 3.0)] == [0, 0]
     assert rig.autopilot.status().mission_current == 2
     assert rig.autopilot.set_mission_current(0, reset_jumps=True).accepted
@@ -203,7 +203,7 @@ def test_set_current_outside_auto_is_where_the_next_start_begins() -> None:
 @pytest.mark.parametrize(("action", "mode"), [(0.0, Mode.ALT_HOLD), (1.0, Mode.SURFACE)])
 def test_end_action(action: float, mode: Mode) -> None:
     rig = armed_with(depth_m=1.2, MIS_END_ACTION=action)
-    assert rig.autopilot.start_mission(0, 0).accepted
+    assert rig.autopilot.start_mission(0).accepted
     rig.run(16.0)
     status = rig.autopilot.status()
     assert (status.mode, status.mission_current) == (mode, 3)
@@ -217,7 +217,7 @@ def test_end_action(action: float, mode: Mode) -> None:
 
 def test_leak_interrupts_the_mission_which_never_resumes_by_itself() -> None:
     rig = armed_with(depth_m=1.2)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     rig.run(4.0)
     rig.run(1.0, leak=True)
     assert rig.autopilot.status().mode is Mode.SURFACE
@@ -233,7 +233,7 @@ def test_leak_interrupts_the_mission_which_never_resumes_by_itself() -> None:
 
 def test_max_depth_failsafe_holding_depth_ends_the_mission() -> None:
     rig = armed_with(depth_m=1.2, MAX_DEPTH=1.5, FS_MAXD_ENABLE=2.0)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     rig.depth_m = 1.6
     rig.run(5.0)
     assert rig.autopilot.status().mode is Mode.ALT_HOLD
@@ -244,7 +244,7 @@ def test_max_depth_failsafe_holding_depth_ends_the_mission() -> None:
 
 def test_a_failsafe_during_a_pause_ends_the_mission() -> None:
     rig = armed_with(depth_m=1.2, FS_LEAK_ENABLE=2.0)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     assert rig.autopilot.pause_mission().accepted
     rig.run(1.0, leak=True)
     assert rig.autopilot.status().mode is Mode.ALT_HOLD
@@ -254,7 +254,7 @@ def test_a_failsafe_during_a_pause_ends_the_mission() -> None:
 
 def test_disarming_ends_the_mission() -> None:
     rig = armed_with(depth_m=1.2)
-    assert rig.autopilot.start_mission(1, 0).accepted
+    assert rig.autopilot.start_mission(1).accepted
     assert rig.autopilot.request_arm(False, False).accepted
     status = rig.autopilot.status()
     assert status.mode is Mode.ALT_HOLD and not status.armed

@@ -94,7 +94,7 @@ def _guided(ap: Autopilot) -> None:
 
 def _mission(ap: Autopilot) -> None:
     _accept(ap.replace_mission(MISSION))
-    _accept(ap.start_mission(0, 0))
+    _accept(ap.start_mission(0))
 
 
 def _stabilize(ap: Autopilot) -> None:

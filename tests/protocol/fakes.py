@@ -192,8 +192,8 @@ class FakeVehicle:
         self.current = replace(self.current, mission_current=seq)
         return Decision(True)
 
-    def start_mission(self, first: int, last: int) -> Decision:
-        self.calls.append(("start_mission", (first, last)))
+    def start_mission(self, first: int) -> Decision:
+        self.calls.append(("start_mission", (first,)))
         if not self.mission:
             return Decision(False, "no mission")
         self.current = replace(self.current, mode=Mode.AUTO, mission_current=first)

@@ -172,7 +172,7 @@ def test_mission_start_and_set_mission_current() -> None:
     item = MissionItem(0, 2, 112, 1, 1, 5.0, 0.0, 0.0, 0.0, 0, 0, 0.0)
     h.vehicle.mission = (item, replace(item, seq=1, current=0))
     h.send(gcs, _long(gcs, apm.MAV_CMD_MISSION_START, 0, 0))
-    assert _ack(gcs).result == ACCEPTED and h.vehicle.calls[-1] == ("start_mission", (0, 0))
+    assert _ack(gcs).result == ACCEPTED and h.vehicle.calls[-1] == ("start_mission", (0,))
     gcs.clear()
     h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 1))
     assert _ack(gcs).result == ACCEPTED

@@ -39,7 +39,7 @@ def test_file_has_the_format_qgroundcontrol_loads() -> None:
 
 
 EXPECTED_CALLS = {
-    "Start mission": ("start_mission", (0, 0)),
+    "Start mission": ("start_mission", (0,)),
     "Surface": ("mode", (Mode.SURFACE,)),
     "Depth hold": ("mode", (Mode.ALT_HOLD,)),
     "Disarm": ("arm", (False, False)),

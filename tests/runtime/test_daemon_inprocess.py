@@ -18,7 +18,7 @@ from autopilot.runtime import daemon as daemon_module
 from autopilot.runtime.clock import LoopClock
 from autopilot.runtime.config import Config, SerialSpec, parse_gcs_url
 from autopilot.runtime.daemon import Daemon, Outcome, load_core
-from autopilot.runtime.gcs_transport import UdpIn
+from autopilot.runtime.gcs_transport import TcpIn, UdpIn
 from autopilot.runtime.logs import make_run_dir
 from autopilot.runtime.storage import DataStore
 from sitl.mcu_emulator import McuEmulator
@@ -261,7 +261,8 @@ def test_several_ground_station_urls_at_once(tmp_path: Path) -> None:
             run = group.create_task(daemon.run())
             await _until(lambda: len(daemon.transports) == 3)
             _, udp_in, tcp_in = daemon.transports
-            assert isinstance(udp_in, UdpIn)
+            assert isinstance(udp_in, UdpIn) and isinstance(tcp_in, TcpIn)
+            await _until(lambda: tcp_in.listening)  # listed before it is opened
             in_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             in_sock.setblocking(False)
             in_sock.sendto(heartbeat, udp_in.local_address)

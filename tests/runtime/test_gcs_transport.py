@@ -29,7 +29,7 @@ class _Sink:
     def channel_closed(self, channel: GcsChannel) -> None:
         self.events.put_nowait(("close", channel, b""))
 
-    def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None:
+    def data_received(self, channel: GcsChannel, data: bytes) -> None:
         self.chunks.append(len(data))
         self.events.put_nowait(("data", channel, data))
 
@@ -166,8 +166,8 @@ def test_inbox_drains_in_budgeted_slices_letting_other_callbacks_run() -> None:
         inbox = GcsInbox(loop, sink, budget_bytes=1000, limit_bytes=100_000)
         channel = GcsChannel(1, "udpin:127.0.0.1:1", ("127.0.0.1", 2))
         other = GcsChannel(2, "udpin:127.0.0.1:1", ("127.0.0.1", 3))
-        inbox.put(channel, bytes(4500), now=1.0)
-        inbox.put(other, b"x" * 10, now=2.0)
+        inbox.put(channel, bytes(4500))
+        inbox.put(other, b"x" * 10)
         seen_before_tick: list[int] = []
         loop.call_soon(lambda: seen_before_tick.append(sum(sink.chunks)))  # "a serial frame"
         total = 0
@@ -199,12 +199,12 @@ def test_inbox_drops_a_flood_of_datagrams_and_pauses_a_stream() -> None:
         inbox = GcsInbox(loop, sink, budget_bytes=1000, limit_bytes=3000)
         udp = GcsChannel(1, "udpin:127.0.0.1:1", ("127.0.0.1", 2))
         for _ in range(5):
-            inbox.put(udp, bytes(1000), now=0.0)
+            inbox.put(udp, bytes(1000))
         assert inbox.counters[udp].dropped_in == 2000
         assert inbox.counters[udp].received == 3000
         tcp = GcsChannel(2, "tcpin:127.0.0.1:1", ("127.0.0.1", 3))
         flow = _Flow()
-        inbox.put(tcp, bytes(5000), now=0.0, flow=flow)
+        inbox.put(tcp, bytes(5000), flow=flow)
         assert flow.calls == ["pause"]
         total = 0
         while total < 8000:

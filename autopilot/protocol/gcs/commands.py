@@ -299,11 +299,11 @@ class CommandService:
         return _decided(self._vehicle.request_mode(mode), MavResult.DENIED)
 
     def _mission_start(self, request: CommandRequest, now: float) -> Outcome:
-        first, last = _as_int(request.param(1)), _as_int(request.param(2))
-        if first is None or last is None:
-            return Outcome(MavResult.DENIED, "MISSION_START items must be whole numbers")
+        first = _as_int(request.param(1))  # param2, the last item, is not used (ArduPilot's way)
+        if first is None:
+            return Outcome(MavResult.DENIED, "MISSION_START's first item must be a whole number")
         self._context.intended_mode = Mode.AUTO
-        return _decided(self._vehicle.start_mission(first, last), MavResult.DENIED)
+        return _decided(self._vehicle.start_mission(first), MavResult.DENIED)
 
     def _set_mission_current(self, request: CommandRequest, now: float) -> Outcome:
         seq = _as_int(request.param(1))
