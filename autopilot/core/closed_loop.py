@@ -27,7 +27,7 @@ from autopilot.core.estimation import Estimate
 from autopilot.core.hover import HoverLatch
 from autopilot.core.modes import TRAITS
 from autopilot.core.params import ControllerType
-from autopilot.core.setpoints import SetPoints, Targets, measured_rates
+from autopilot.core.setpoints import SetPoints, Targets, measured_rates, measurement
 from autopilot.core.settings import Settings
 from autopilot.core.state import Mode
 
@@ -77,7 +77,7 @@ class ClosedLoop:
         kind = settings.controller
         rho = settings.water_density_kg_m3
         allocation = actuation.allocation(rho)
-        measured = Targets(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad)
+        measured = measurement(estimate)
         if self._restart:
             set_points.restart(estimate, settings.limits)
         else:
@@ -87,13 +87,16 @@ class ClosedLoop:
         planned = set_points.planned_rates()
         if self._restart:
             self._state = controller_bumpless(
-                kind, allocation, settings.gains, set_points.current(), measured, feed_forward,
-                actuation.known_mm(estimate, rho), rates, planned,
+                kind, allocation, gains=settings.gains, targets=set_points.current(),
+                measured=measured, feed_forward=feed_forward,
+                stroke_mm=actuation.known_mm(estimate, rho), measured_rates=rates,
+                target_rates=planned,
             )
             self._restart = False
         output, self._state = controller_step(
-            kind, allocation, settings.gains, settings.weights, self._state,
-            set_points.current(), measured, feed_forward, dt_s, depth_override_mm, rates, planned,
+            kind, allocation, gains=settings.gains, weights=settings.weights, state=self._state,
+            targets=set_points.current(), measured=measured, feed_forward=feed_forward, dt_s=dt_s,
+            depth_override_mm=depth_override_mm, measured_rates=rates, target_rates=planned,
         )
         return output
 

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from autopilot.core.params import ControllerType
-from autopilot.core.setpoints import Targets
+from autopilot.core.setpoints import AxisRates, Measurement, Targets
 from autopilot.model.allocation import AllocationWeights, allocate_bounded
 
 FloatArray = NDArray[np.float64]
@@ -288,16 +288,17 @@ class ControllerState:
 def controller_step(
     kind: ControllerType,
     allocation: Allocation,
+    *,
     gains: tuple[PidGains, PidGains, PidGains],
     weights: AllocationWeights,
     state: ControllerState,
     targets: Targets,
-    measured: Targets,
+    measured: Measurement,
     feed_forward: FloatArray,
     dt_s: float,
     depth_override_mm: float | None = None,
-    measured_rates: Targets | None = None,
-    target_rates: Targets | None = None,
+    measured_rates: AxisRates | None = None,
+    target_rates: AxisRates | None = None,
 ) -> tuple[ControlOutput, ControllerState]:
     """Three PIDs and the allocation for one tick.
 
@@ -359,13 +360,14 @@ def controller_step(
 def controller_bumpless(
     kind: ControllerType,
     allocation: Allocation,
+    *,
     gains: tuple[PidGains, PidGains, PidGains],
     targets: Targets,
-    measured: Targets,
+    measured: Measurement,
     feed_forward: FloatArray,
     stroke_mm: FloatArray,
-    measured_rates: Targets | None = None,
-    target_rates: Targets | None = None,
+    measured_rates: AxisRates | None = None,
+    target_rates: AxisRates | None = None,
 ) -> ControllerState:
     """The state from which the controller continues from `stroke_mm` without a jump.
 

@@ -32,6 +32,32 @@ class Targets:
 
 
 @dataclass(frozen=True, slots=True)
+class Measurement:
+    """The estimates of the three axes: depth in m (positive down), roll and pitch in rad."""
+
+    depth_m: float
+    roll_rad: float
+    pitch_rad: float
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """(depth, roll, pitch)."""
+        return (self.depth_m, self.roll_rad, self.pitch_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class AxisRates:
+    """Rates of the three axes: depth in m/s (positive descending), roll and pitch in rad/s."""
+
+    depth_m_s: float
+    roll_rad_s: float
+    pitch_rad_s: float
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """(depth rate, roll rate, pitch rate)."""
+        return (self.depth_m_s, self.roll_rad_s, self.pitch_rad_s)
+
+
+@dataclass(frozen=True, slots=True)
 class DepthProfile:
     """The depth set point the PID tracks on its way to the requested one.
 
@@ -122,9 +148,9 @@ class SetPoints:
         """The set points the PIDs track this tick."""
         return Targets(self._profile.depth_m, *self._attitude)
 
-    def planned_rates(self) -> Targets:
-        """The set points' planned rates: depth (m/s), roll and pitch (rad/s)."""
-        return Targets(self._profile.rate_m_s, *self._attitude_rate)
+    def planned_rates(self) -> AxisRates:
+        """The set points' planned rates."""
+        return AxisRates(self._profile.rate_m_s, *self._attitude_rate)
 
     def arrived(self) -> bool:
         """The set points have reached the targets."""
@@ -153,13 +179,18 @@ class SetPoints:
         self._attitude_rate = (roll_rate, pitch_rate)
 
 
-def measured_rates(estimate: Estimate) -> Targets:
+def measurement(estimate: Estimate) -> Measurement:
+    """The estimate's depth, roll and pitch."""
+    return Measurement(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad)
+
+
+def measured_rates(estimate: Estimate) -> AxisRates:
     """Depth rate and the Euler-angle rates of roll and pitch from the body rates (ZYX)."""
     p, q, r = estimate.rate_body_rad_s
     roll, pitch = estimate.roll_rad, estimate.pitch_rad
     roll_rate = p + math.tan(pitch) * (math.sin(roll) * q + math.cos(roll) * r)
     pitch_rate = math.cos(roll) * q - math.sin(roll) * r
-    return Targets(estimate.depth_rate_m_s, roll_rate, pitch_rate)
+    return AxisRates(estimate.depth_rate_m_s, roll_rate, pitch_rate)
 
 
 def target_refusal(

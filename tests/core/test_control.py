@@ -12,13 +12,13 @@ from autopilot.core.control import (
     ControllerState,
     PidGains,
     PidState,
-    Targets,
     controller_bumpless,
     controller_step,
     pid_bumpless,
     pid_step,
 )
 from autopilot.core.params import ControllerType
+from autopilot.core.setpoints import Measurement, Targets
 from autopilot.model.allocation import (
     AllocationWeights,
     allocation_matrix,
@@ -33,6 +33,7 @@ DT_S = 0.02
 GAINS = PidGains(kp=2.0, ki=0.5, kd=3.0, imax_mm=10.0, d_filter_hz=1.0)
 WEIGHTS = AllocationWeights(heave=1.0, roll=100.0, pitch=100.0)
 LEVEL = Targets(0.0, 0.0, 0.0)
+LEVEL_MEASURED = Measurement(0.0, 0.0, 0.0)
 
 
 def _allocation() -> Allocation:
@@ -143,8 +144,9 @@ def test_mixer_is_the_papers_pattern_with_signs_from_b() -> None:
 def test_level_at_target_commands_trim(kind: ControllerType) -> None:
     allocation = _allocation()
     gains = (GAINS, GAINS, GAINS)
-    output, _ = controller_step(kind, allocation, gains, WEIGHTS, ControllerState(), LEVEL,
-                                LEVEL, np.zeros(3), DT_S)
+    output, _ = controller_step(kind, allocation, gains=gains, weights=WEIGHTS,
+                                state=ControllerState(), targets=LEVEL, measured=LEVEL_MEASURED,
+                                feed_forward=np.zeros(3), dt_s=DT_S)
     np.testing.assert_allclose(output.stroke_mm, allocation.trim_mm, atol=1e-3)
     assert output.blocked == (0, 0, 0)
 
@@ -157,8 +159,9 @@ def test_paper_mixer_goes_through_the_bounded_allocation() -> None:
     state = ControllerState()
     for _ in range(50):
         output, state = controller_step(
-            ControllerType.PAPER_MIXER, allocation, gains, WEIGHTS, state,
-            Targets(0.0, 0.5, 0.0), LEVEL, np.zeros(3), DT_S,
+            ControllerType.PAPER_MIXER, allocation, gains=gains, weights=WEIGHTS, state=state,
+            targets=Targets(0.0, 0.5, 0.0), measured=LEVEL_MEASURED, feed_forward=np.zeros(3),
+            dt_s=DT_S,
         )
     assert np.all(output.stroke_mm >= allocation.lower_mm - 1e-9)
     assert np.all(output.stroke_mm <= allocation.upper_mm + 1e-9)
@@ -174,8 +177,9 @@ def test_wrench_controller_feeds_the_restoring_moment_forward() -> None:
     """With no error, the wanted wrench is the feed-forward, and the allocation meets it."""
     allocation = _allocation()
     feed_forward = np.array([0.0, 0.1, -0.05])
-    output, _ = controller_step(ControllerType.WRENCH, allocation, (GAINS, GAINS, GAINS),
-                                WEIGHTS, ControllerState(), LEVEL, LEVEL, feed_forward, DT_S)
+    output, _ = controller_step(ControllerType.WRENCH, allocation, gains=(GAINS, GAINS, GAINS),
+                                weights=WEIGHTS, state=ControllerState(), targets=LEVEL,
+                                measured=LEVEL_MEASURED, feed_forward=feed_forward, dt_s=DT_S)
     np.testing.assert_allclose(output.wrench_wanted, feed_forward)
     np.testing.assert_allclose(output.wrench_achieved, feed_forward, atol=1e-6)
     delta = output.stroke_mm - allocation.trim_mm
@@ -187,9 +191,11 @@ def test_controller_bumpless_from_any_stroke(kind: ControllerType) -> None:
     allocation = _allocation()
     gains = (GAINS, GAINS, GAINS)
     start = np.array([30.0, 40.0, 55.0, 45.0])
-    targets, measured = Targets(0.5, 0.1, -0.1), Targets(0.4, 0.05, -0.02)
-    state = controller_bumpless(kind, allocation, gains, targets, measured, np.zeros(3), start)
-    output, _ = controller_step(kind, allocation, gains, WEIGHTS, state, targets, measured,
-                                np.zeros(3), 0.0)
+    targets, measured = Targets(0.5, 0.1, -0.1), Measurement(0.4, 0.05, -0.02)
+    state = controller_bumpless(kind, allocation, gains=gains, targets=targets, measured=measured,
+                                feed_forward=np.zeros(3), stroke_mm=start)
+    output, _ = controller_step(kind, allocation, gains=gains, weights=WEIGHTS, state=state,
+                                targets=targets, measured=measured, feed_forward=np.zeros(3),
+                                dt_s=0.0)
     # the command continues from the wrench of the stroke in force (up to the null space)
     np.testing.assert_allclose(output.wrench_achieved, allocation.wrench(start), atol=1e-6)
