@@ -104,10 +104,15 @@ def test_acting_failsafe_refuses_but_warn_only_does_not() -> None:
 
 def test_force_and_arming_check_zero_skip_the_checks() -> None:
     rig = Rig()
+    reason, _ = _refusal(rig)  # no frame yet: every sensor check fails
+    assert reason == "PreArm: MCU link down" and not rig.autopilot.status().armed
     assert rig.autopilot.request_arm(True, True).accepted
-    rig.autopilot.request_arm(False, False)
+    assert rig.texts() == ["Armed"] and rig.autopilot.status().armed
+    assert rig.autopilot.request_arm(False, False).accepted and rig.texts() == ["Disarmed"]
+    assert _refusal(rig)[0] == reason, "forcing once does not switch the checks off"
     rig.params.set("ARMING_CHECK", 0)
     assert rig.autopilot.request_arm(True, False).accepted
+    assert rig.autopilot.status().armed
 
 
 def test_disarmed_pistons_hold_where_they_are() -> None:

@@ -6,11 +6,11 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
+from gcs_scripts import link
 from gcs_scripts.__main__ import main
 from gcs_scripts.mission_cmd import _progress_line
 
@@ -44,15 +44,33 @@ def _unused_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
+class _SteppingClock:
+    """A monotonic clock that moves 50 ms at every reading, so that a wait is measured on it
+    and not on the machine's (loaded) wall clock."""
+
+    STEP_S = 0.05
+
+    def __init__(self) -> None:
+        self.t_s = 1000.0
+
+    def monotonic(self) -> float:
+        self.t_s += self.STEP_S
+        return self.t_s
+
+
 @pytest.mark.parametrize("words", [["arm"], ["mission", "clear"], ["param", "show"],
                                    ["monitor", "--once"], ["depth", "0.5"]], ids=" ".join)
 @pytest.mark.parametrize("mode", ["udpout", "udpin"])
 def test_nothing_listening_times_out_with_one_line(
-        words: list[str], mode: str, capsys: pytest.CaptureFixture[str]) -> None:
+        words: list[str], mode: str, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
     url = f"{mode}:127.0.0.1:{_unused_udp_port()}"
-    start = time.monotonic()
+    clock = _SteppingClock()
+    monkeypatch.setattr(link, "time", clock)
+    start_s = clock.t_s
     assert main([*words, "--connect", url, "--timeout", "0.2"]) == 1
-    assert time.monotonic() - start < 3.0
+    waited_s = clock.t_s - start_s
+    assert 0.2 <= waited_s <= 0.2 + 4 * clock.STEP_S, "gives up at its deadline, not later"
     err = capsys.readouterr().err
     assert err == f"reefglider-gcs: no vehicle heartbeat on {url} within 0.2 s\n"
 
@@ -99,13 +117,16 @@ def test_runs_as_python_dash_m() -> None:
     assert done.stdout.startswith("4 items in")
 
 
-def test_a_refused_tcp_connection_fails_at_once(capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_refused_tcp_connection_fails_at_once(capsys: pytest.CaptureFixture[str],
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = _SteppingClock()
+    monkeypatch.setattr(link, "time", clock)
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]  # bound, not listening: connections are refused
-        start = time.monotonic()
+        start_s = clock.t_s
         assert main(["arm", "--connect", f"tcp:127.0.0.1:{port}", "--timeout", "5"]) == 1
-    assert time.monotonic() - start < 2.0
+    assert clock.t_s - start_s < 1.0, "no waiting for the 5 s time-out"
     assert "cannot open tcp:127.0.0.1:" in capsys.readouterr().err
 
 

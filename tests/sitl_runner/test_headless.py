@@ -117,25 +117,40 @@ def test_arming_refused_for_the_whole_retry_window_is_reported() -> None:
 
 
 def test_mission_progress_ends_at_the_last_item_reached_or_current_past_the_end() -> None:
-    async def scenario() -> tuple[list[int], bool, bool]:
+    async def scenario() -> tuple[bool, list[int], tuple[list[int], bool]]:
         vehicle = FakeVehicle()
-        client, address = await _connected(vehicle, [])
+        texts: list[str] = []
+        client, address = await _connected(vehicle, texts)
         await client.upload_mission(MISSION, 5.0)
         for seq in (0, 1):
             vehicle.send(mavlink.MAVLink_mission_item_reached_message(seq), address)
         vehicle.send(mavlink.MAVLink_mission_current_message(2), address)
-        await asyncio.sleep(0.05)
+        await _handled_up_to_a_marker(vehicle, address, texts)
         done_early = client.mission_done.is_set()
         vehicle.send(mavlink.MAVLink_mission_item_reached_message(2), address)
         await asyncio.wait_for(client.mission_done.wait(), 5.0)
         reached = list(client.items_reached)
         await client.upload_mission(MISSION, 5.0)  # a new mission starts a new count
-        vehicle.send(mavlink.MAVLink_mission_current_message(3), address)
+        fresh = (list(client.items_reached), client.mission_done.is_set())
+        vehicle.send(mavlink.MAVLink_mission_current_message(3), address)  # past the end
         await asyncio.wait_for(client.mission_done.wait(), 5.0)
         client.close()
-        return reached, done_early, client.mission_done.is_set()
+        return done_early, reached, fresh
 
-    reached, done_early, done_past_end = asyncio.run(scenario())
+    done_early, reached, fresh = asyncio.run(scenario())
+    assert not done_early, "item 2 current and items 0 and 1 reached is not the end"
     assert reached == [0, 1, 2]
-    assert not done_early
-    assert done_past_end
+    assert fresh == ([], False)
+
+
+async def _handled_up_to_a_marker(vehicle: FakeVehicle, address: tuple[str, int],
+                                  texts: list[str]) -> None:
+    """Send a STATUSTEXT after what was sent, and return once the client has handled it (so
+    everything before it, on the same socket, has been handled too)."""
+    vehicle.send(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, b"marker"),
+                 address)
+    for _ in range(500):
+        if "marker" in texts:
+            return
+        await asyncio.sleep(0.01)
+    raise TimeoutError("the client never handled the marker")
