@@ -56,6 +56,7 @@ class Autopilot:
             params: the parameter store (its settings are re-read whenever it changes).
         """
         self._params = params
+        self._vehicle = vehicle
         self._settings = SettingsCache(params, vehicle)
         self._estimator = EstimatorState()
         self._frame: SensorFrame | None = None
@@ -232,6 +233,11 @@ class Autopilot:
     def params(self) -> ParamStore:
         """The parameter store."""
         return self._params
+
+    @property
+    def vehicle(self) -> VehicleModel:
+        """The vehicle model the core flies."""
+        return self._vehicle
 
     def status(self) -> VehicleStatus:
         """Snapshot after the latest tick or request."""

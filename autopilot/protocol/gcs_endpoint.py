@@ -52,6 +52,7 @@ from autopilot.core.mission_items import MissionLimits
 from autopilot.core.state import Mode, Severity, StatusText, VehicleStatus
 from autopilot.errors import LocalLinkError
 from autopilot.model.frames import quaternion_to_euler
+from autopilot.model.vehicle import VehicleModel
 from autopilot.protocol.gcs import telemetry
 from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, CommandService
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
@@ -123,10 +124,14 @@ class GcsEndpoint:
         vehicle: the core, as the protocol layer may see it.
         identity: system and component id, version and git hash.
         now: monotonic time at start, s (time_boot_ms counts from here).
+        model: the vehicle model the core flies (what telemetry reports in its units, such as
+            the pistons' PWM).
     """
 
-    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float) -> None:
+    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float, *,
+                 model: VehicleModel) -> None:
         self._vehicle = vehicle
+        self._model = model
         self._identity = identity
         self._boot_s = now
         self._now = now
@@ -310,6 +315,7 @@ class GcsEndpoint:
             mission_total=mission_total,
             mission_id=mission_id,
             intended_mode=status.mode if intended is None else intended,
+            model=self._model,
         )
 
     def _limits(self) -> MissionLimits:

@@ -200,7 +200,8 @@ class Daemon:
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
-        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now())
+        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now(),
+                                    model=autopilot.vehicle)
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}

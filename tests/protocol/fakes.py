@@ -28,6 +28,7 @@ from autopilot.core.state import (
 )
 from autopilot.errors import ParamError
 from autopilot.link_contract import ImuCalibration
+from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.gcs.wire_extras import ExtraMessage
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 
@@ -221,6 +222,9 @@ class FakeVehicle:
         return reached
 
 
+MODEL = load_vehicle()
+"""The vehicle model the endpoint reports in units of (PWM)."""
+
 IDENTITY = VehicleIdentity(system_id=1, component_id=1, sw_version=(1, 2, 3),
                            git_hash="1a2b3c4d", vendor_id=0x1209, product_id=0x0001)
 
@@ -285,7 +289,7 @@ class Harness:
                  identity: VehicleIdentity = IDENTITY) -> None:
         self.vehicle = vehicle if vehicle is not None else FakeVehicle()
         self.now = 0.0
-        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now)
+        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now, model=MODEL)
         self.gcs = {g.channel: g for g in gcs}
         self.bytewise = False
         for g in gcs:

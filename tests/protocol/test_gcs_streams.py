@@ -10,6 +10,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from autopilot.core.state import Mode, Severity, StatusText, SystemState
+from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.gcs.telemetry import Snapshot, mission_current, piston_pwm_us
 from autopilot.protocol.gcs.wire_extras import CurrentMode, MissionCurrentExt
 from tests.protocol.fakes import FakeGcs, FakeVehicle, Harness, default_status, extra_fields
@@ -118,10 +119,13 @@ def test_targets_are_reported_as_attitude_and_position_targets() -> None:
                                atol=1e-6)
 
 
-def test_piston_pwm_mapping() -> None:
-    assert [piston_pwm_us(mm) for mm in (0.0, 12.34, 100.0, 150.0, -5.0)] == [
+def test_piston_pwm_mapping_is_the_vehicle_files() -> None:
+    model = load_vehicle()
+    assert [piston_pwm_us(model, mm) for mm in (0.0, 12.34, 100.0, 150.0, -5.0)] == [
         1000, 1123, 2000, 2000, 1000]
-    assert piston_pwm_us(float("nan")) == 0
+    assert piston_pwm_us(model, float("nan")) == 0
+    narrow = replace(model, actuator=replace(model.actuator, pwm_min_us=1100, pwm_max_us=1900))
+    assert [piston_pwm_us(narrow, mm) for mm in (0.0, 50.0, 100.0)] == [1100, 1500, 1900]
 
 
 def test_sys_status_health_and_landed_state_follow_the_status() -> None:
@@ -302,7 +306,7 @@ def test_mission_current_state_follows_mode_and_progress(mode: Mode, seq: int, p
                                                          state: int) -> None:
     status = replace(default_status(), mode=mode, mission_current=seq, mission_paused=paused)
     snapshot = Snapshot(status=status, boot_s=1.0, mission_total=3, mission_id=7,
-                        intended_mode=mode)
+                        intended_mode=mode, model=load_vehicle())
     current = mission_current(snapshot)
     assert (current.seq, current.total, current.mission_state) == (seq, 3, state)
     assert current.mission_id == 7

@@ -20,11 +20,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.core.state import Mode, StatusText, VehicleStatus
 from autopilot.model.frames import euler_to_quaternion
+from autopilot.model.vehicle import VehicleModel, stroke_to_pwm_us
 from autopilot.protocol.gcs.wire_extras import CurrentMode, MissionCurrentExt
 
 STROKE_MM = 100.0
-PWM_MIN_US = 1000
-PWM_MAX_US = 2000
 SURFACED_BELOW_M = 0.10
 """Shallower than this an armed vehicle reports MAV_LANDED_STATE_ON_GROUND (at the surface)."""
 
@@ -61,6 +60,7 @@ class Snapshot:
         mission_total: number of stored mission items.
         mission_id: opaque id of the stored mission (MISSION_CURRENT.mission_id).
         intended_mode: the mode last requested by a ground station (CURRENT_MODE).
+        model: the vehicle model (the RC board's stroke-to-PWM mapping).
     """
 
     status: VehicleStatus
@@ -68,6 +68,7 @@ class Snapshot:
     mission_total: int
     mission_id: int
     intended_mode: Mode
+    model: VehicleModel
 
 
 def time_boot_ms(snapshot: Snapshot) -> int:
@@ -75,12 +76,12 @@ def time_boot_ms(snapshot: Snapshot) -> int:
     return int(snapshot.boot_s * 1000.0) & 0xFFFFFFFF
 
 
-def piston_pwm_us(extension_mm: float) -> int:
-    """RC PWM for a piston extension: 1000 us at 0 mm, 2000 us at 100 mm; 0 when unknown."""
+def piston_pwm_us(model: VehicleModel, extension_mm: float) -> int:
+    """RC PWM for a piston extension, as the vehicle file maps it (`stroke_to_pwm_us`: 1000 us
+    at 0 mm, 2000 us at 100 mm by default); 0 when unknown."""
     if math.isnan(extension_mm):
         return 0
-    clamped = min(max(extension_mm, 0.0), STROKE_MM)
-    return round(PWM_MIN_US + (PWM_MAX_US - PWM_MIN_US) * clamped / STROKE_MM)
+    return round(stroke_to_pwm_us(model, extension_mm))
 
 
 def heartbeat(snapshot: Snapshot) -> Any:
@@ -151,7 +152,7 @@ def vfr_hud(snapshot: Snapshot) -> Any:
 
 def servo_output_raw(snapshot: Snapshot) -> Any:
     """SERVO_OUTPUT_RAW: servo1..4 = piston commands FL, BL, BR, FR as PWM (us)."""
-    pwm = [piston_pwm_us(mm) for mm in snapshot.status.piston_command_mm]
+    pwm = [piston_pwm_us(snapshot.model, mm) for mm in snapshot.status.piston_command_mm]
     time_usec = int(snapshot.boot_s * 1e6) & 0xFFFFFFFF
     return mavlink.MAVLink_servo_output_raw_message(
         time_usec, 0, pwm[0], pwm[1], pwm[2], pwm[3], 0, 0, 0, 0,
