@@ -31,7 +31,7 @@ from autopilot.core.estimation import Estimate, EstimatorState, estimate_step, r
 from autopilot.core.failsafe import FailsafeMonitor, failsafe_inputs, response_mode
 from autopilot.core.health import Health, McuLinkState, assess
 from autopilot.core.hover import HoverLatch
-from autopilot.core.mission import EndAction
+from autopilot.core.mission_types import EndAction
 from autopilot.core.modes import check_transition
 from autopilot.core.params import FailsafeAction, ParamStore
 from autopilot.core.reporting import Snapshot, TickRecord, TickResult, record_of, status_of

@@ -18,7 +18,7 @@ from autopilot.core.estimation import EstimatorConfig
 from autopilot.core.failsafe import Failsafe, FailsafeSettings
 from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
-from autopilot.core.mission import EndAction, MissionConfig
+from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
 from autopilot.core.setpoints import Limits
 from autopilot.model.allocation import AllocationWeights

@@ -19,13 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from autopilot.core.estimation import Estimate
-from autopilot.core.mission import (
-    EndAction,
-    Measured,
-    MissionConfig,
-    MissionExecutor,
-    shape_depth_reference,
-)
+from autopilot.core.mission import MissionExecutor
+from autopilot.core.mission_types import EndAction, Measured, MissionConfig, shape_depth_reference
 from autopilot.core.setpoints import Limits, Targets
 from autopilot.core.state import Decision, MissionItem, Severity, StatusText
 from autopilot.errors import MissionError

@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 from autopilot.core.actuation import Actuation, pilot_from_sticks
-from autopilot.core.mission import EndAction, MissionConfig
 from autopilot.core.mission_items import MissionCommand
+from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.setpoints import Limits
 from autopilot.core.state import MissionItem, Severity
 from autopilot.core.supervisor import Completed, MissionSupervisor, Steer, now_of

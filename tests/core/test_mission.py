@@ -8,15 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.mission import (
+from autopilot.core.mission import MissionExecutor
+from autopilot.core.mission_items import Frame, MissionCommand
+from autopilot.core.mission_types import (
     EndAction,
     Measured,
     MissionConfig,
-    MissionExecutor,
     MissionTargets,
     shape_depth_reference,
 )
-from autopilot.core.mission_items import Frame, MissionCommand
 from autopilot.core.state import MissionItem
 from autopilot.errors import MissionError
 

@@ -10,7 +10,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from autopilot.core.mission import Measured, MissionConfig, MissionExecutor, shape_depth_reference
+from autopilot.core.mission import MissionExecutor
+from autopilot.core.mission_types import Measured, MissionConfig, shape_depth_reference
 from autopilot.core.state import MissionItem
 from autopilot.core.yaw_manoeuvre import wrap_pi
 from tests.core.test_mission_yaw import FakeVehicle

@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.mission import EndAction, Measured, MissionConfig, MissionExecutor
+from autopilot.core.mission import MissionExecutor
 from autopilot.core.mission_items import MissionCommand
+from autopilot.core.mission_types import EndAction, Measured, MissionConfig
 from autopilot.core.state import MissionItem
 from autopilot.core.yaw_manoeuvre import (
     YawConfig,
