@@ -24,6 +24,11 @@ HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()`, MISSION_ITEM_REAC
 parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE go out at once when the
 mode or the armed state changes, MISSION_CURRENT when the current item or the mission does.
 
+Signing (`gcs.signing`): with a key, every channel's codec signs what it sends and refuses
+unsigned or badly signed frames (RADIO_STATUS and RADIO excepted) before they reach a handler;
+refusals are counted per channel (`signature_refused`), never answered, and reported once per
+partner. SETUP_SIGNING sets or removes the key and is answered with a STATUSTEXT.
+
 Isolation: every handler, every periodic step of `poll`, every telemetry builder and every
 frame packed runs through `gcs.faults.FaultLog.guard`, so an exception in one service drops
 only what it was doing: the heartbeat and the other services go on. Each distinct fault is
@@ -59,6 +64,7 @@ from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
+from autopilot.protocol.gcs.signing import SigningService
 from autopilot.protocol.gcs.streams import StreamSchedule
 from autopilot.protocol.gcs.wire_extras import TimesyncExt
 from autopilot.protocol.mavlink_codec import MavlinkCodec
@@ -88,6 +94,7 @@ class ChannelStats:
         garbage_bytes: received bytes that belong to no decoded frame.
         sequence_gaps: breaks in a sender's sequence numbers (messages lost on the way in).
         not_for_us: messages addressed to another system or component.
+        signature_refused: frames refused for a missing, wrong or replayed signature.
     """
 
     messages_in: int = 0
@@ -97,6 +104,7 @@ class ChannelStats:
     garbage_bytes: int = 0
     sequence_gaps: int = 0
     not_for_us: int = 0
+    signature_refused: int = 0
 
 
 class _Channel:
@@ -113,9 +121,12 @@ class GcsEndpoint:
         vehicle: the core, as the protocol layer may see it.
         identity: system and component id, version and git hash.
         now: monotonic time at start, s (time_boot_ms counts from here).
+        signing_key: the MAVLink 2 signing key at boot (32 bytes), or None for none.
+        signing_timestamp: the signing timestamp at boot (`gcs.signing.boot_timestamp`).
     """
 
-    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float) -> None:
+    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float,
+                 signing_key: bytes | None = None, signing_timestamp: int = 0) -> None:
         self._vehicle = vehicle
         self._identity = identity
         self._boot_s = now
@@ -127,6 +138,7 @@ class GcsEndpoint:
         self._held_events: list[EndpointEvent] = []
         self._ready_events: list[EndpointEvent] = []
         self._faults = FaultLog()
+        self._signing = SigningService(signing_key, signing_timestamp, now)
         self._fault_reports: list[FaultReport] = []
         self._statustext_id = 0
         self._last_mode: tuple[Mode, bool] | None = None
@@ -155,6 +167,7 @@ class GcsEndpoint:
         codec = MavlinkCodec(mavlink, system_id=self._identity.system_id,
                              component_id=self._identity.component_id)
         self._channels[channel] = _Channel(codec, self._now)
+        self._signing.attach(channel, codec)
 
     def remove_channel(self, channel: Hashable) -> None:
         """Stop talking on `channel`; transfers its partners had running end silently.
@@ -164,6 +177,7 @@ class GcsEndpoint:
         """
         self._channel(channel)
         del self._channels[channel]
+        self._signing.detach(channel)
         self._commands.forget_channel(channel)
         self._params.forget_channel(channel)
         self._missions.forget_channel(channel)
@@ -192,9 +206,15 @@ class GcsEndpoint:
             garbage_bytes=stats.garbage_bytes + parsed.garbage_bytes,
             sequence_gaps=stats.sequence_gaps + parsed.sequence_gaps,
             messages_in=stats.messages_in + len(parsed.messages),
+            signature_refused=stats.signature_refused + len(parsed.signature_refused),
         )
+        self._signing.after_io(state.codec)
+        for system_id, component_id in parsed.signature_refused:
+            self._signing.refused(Partner(channel, system_id, component_id), now)
+        self._send_refusal_reports()
         for message in parsed.messages:
             self._tlog.append((now, bytes(message.get_msgbuf())))
+            self._signing.accepted(channel, message)
             self._dispatch(channel, state, message, now)
         self._flush(now)
 
@@ -236,6 +256,8 @@ class GcsEndpoint:
         )
         for where, step in steps:
             self._faults.guard(where, step, None, now)
+        self._signing.poll(now)
+        self._send_refusal_reports()
         self._faults.poll(now)
         self._flush(now)
         self._send_streams(snapshot, now)
@@ -244,7 +266,7 @@ class GcsEndpoint:
         """When `poll` next has something to do, s (None with no channel and no timer)."""
         deadlines = [c.schedule.next_deadline() for c in self._channels.values()]
         deadlines += [self._commands.next_deadline(), self._params.next_deadline(),
-                      self._missions.next_deadline()]
+                      self._missions.next_deadline(), self._signing.next_deadline()]
         return min((d for d in deadlines if d is not None), default=None)
 
     # Out.
@@ -265,6 +287,10 @@ class GcsEndpoint:
         """Exceptions caught in the services, for the log (see `gcs.faults`), drained."""
         reports, self._fault_reports = self._fault_reports, []
         return reports
+
+    def signing_timestamp(self, now: float) -> int:
+        """The signing clock at `now` (for the runtime's last save at shutdown)."""
+        return self._signing.timestamp(now)
 
     def events(self) -> list[EndpointEvent]:
         """Requests for the runtime whose answers have been handed out, drained."""
@@ -357,6 +383,8 @@ class GcsEndpoint:
             self._fault_reports.append(report)
         self._send_outbox(now)
         self._held_events += self._commands.drain_events()
+        self._signing.apply_pending()
+        self._held_events += self._signing.drain_events()
 
     def _send_outbox(self, now: float) -> None:
         for outgoing in self._outbox.drain():
@@ -368,8 +396,10 @@ class GcsEndpoint:
                                  outgoing.message, now)
 
     def _send_frame(self, channel: Hashable, state: _Channel, message: Any, now: float) -> None:
+        self._signing.before_pack(state.codec, now)
         frame = self._faults.guard(f"{message.get_type()} packing",
                                    lambda: state.codec.pack(message), None, now)
+        self._signing.after_io(state.codec)
         if frame is None:
             return
         state.stats = replace(state.stats, messages_out=state.stats.messages_out + 1)
@@ -480,6 +510,16 @@ class GcsEndpoint:
         decision = self._vehicle.set_guided_target(roll_rad=roll, pitch_rad=pitch)
         self._guided_result(partner, decision.accepted, decision.reason)
 
+    def _on_setup_signing(self, partner: Partner, message: Any, now: float) -> None:
+        self._notify(partner, self._signing.setup(message, self._vehicle.status().armed, now))
+
+    def _send_refusal_reports(self) -> None:
+        """To the channels that sign; never to a refused sender's channel unless it signs."""
+        for report in self._signing.drain_reports():
+            for channel in self._signing.trusted_channels():
+                for message in self._statustexts(StatusText(Severity.WARNING, report.text())):
+                    self._outbox.to_channel(channel, message)
+
     def _guided_result(self, partner: Partner, accepted: bool, reason: str) -> None:
         """Setpoint streams have no ACK: say why once when they start being refused."""
         if not accepted and not self._guided_refused:
@@ -514,5 +554,6 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_SETUP_SIGNING: GcsEndpoint._on_setup_signing,
 }
 """Received message id -> handler; other ids are counted as received and ignored."""

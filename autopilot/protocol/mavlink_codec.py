@@ -12,12 +12,22 @@ Two things are added to pymavlink's parser:
   checksum, bad flags, or a message id the dialect does not know, whose checksum therefore cannot
   be checked) costs only its first byte: the rest is parsed again.
 - Accounting. Every byte fed in ends up in exactly one of: a decoded MAVLink 2 frame, the garbage
-  count, or the bytes still pending (`pending_bytes`). MAVLink 1 frames count as garbage: both
-  links are MAVLink 2 only.
+  count, a frame refused for its signature, or the bytes still pending (`pending_bytes`). MAVLink
+  1 frames count as garbage: both links are MAVLink 2 only.
+
+Signing (MAVLink 2 message signing) is pymavlink's own: `sign()` sets the generated `MAVLink`
+object's `signing` state (key, link id, the stream-timestamp table, which unsigned ids pass),
+and pymavlink checks and makes every signature. A frame whose checksum is good but whose
+signature is missing, wrong or replayed is skipped whole (its boundary is known) and its sender
+named in `ParseResult.signature_refused`. pymavlink records a frame's timestamp in the stream
+table before it compares the signature; here the table is put back as it was when a frame is
+refused, so a forged frame can neither push a stream's timestamp ahead (locking its owner out)
+nor add streams.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, Protocol
@@ -26,6 +36,8 @@ from autopilot.errors import LocalLinkError
 
 PROTOCOL_MARKER_V2 = 0xFD
 _SEQ_MODULO = 256
+_SIGNATURE_REFUSED = "Invalid signature"  # pymavlink's MAVError text for a refused signature
+_SRC_SYSTEM_OFFSET = 5  # MAVLink 2 header: magic, len, incompat, compat, seq, sysid, compid
 
 
 def require_crc_check(*dialects: ModuleType) -> None:
@@ -74,6 +86,8 @@ class ParseResult:
         unknown_frames: candidate frames naming a message id the dialect lacks.
         garbage_bytes: bytes that belong to no decoded frame (failed candidates included).
         sequence_gaps: breaks in a sender's MAVLink sequence number (one per break).
+        signature_refused: (system id, component id) of each frame refused for its signature
+            (unsigned, badly signed or replayed while a key is set).
     """
 
     messages: tuple[MavlinkMessage, ...]
@@ -81,6 +95,7 @@ class ParseResult:
     unknown_frames: int
     garbage_bytes: int
     sequence_gaps: int
+    signature_refused: tuple[tuple[int, int], ...] = ()
 
 
 class MavlinkCodec:
@@ -119,6 +134,49 @@ class MavlinkCodec:
         """Bytes received that are not yet a frame or garbage (a frame still arriving)."""
         return int(self._mav.buf_len())
 
+    # Signing.
+
+    def sign(self, key: bytes, link_id: int, streams: dict[tuple[int, int, int], int],
+             allow_unsigned: Callable[[int], bool]) -> None:
+        """Sign every frame sent and refuse received frames not signed with `key`.
+
+        Args:
+            key: the 32-byte secret key.
+            link_id: this link's id in the signatures it makes, 0..255.
+            streams: the table of the last timestamp of each (link id, system, component)
+                stream; pass one table to several codecs to refuse a frame replayed on another.
+            allow_unsigned: message ids that pass unsigned (RADIO_STATUS ...).
+
+        Raises:
+            LocalLinkError: a key of another length or a link id out of range.
+        """
+        if len(key) != 32 or not 0 <= link_id <= 255:
+            raise LocalLinkError(f"signing needs a 32-byte key and a link id 0..255, got "
+                                 f"{len(key)} bytes and {link_id}")
+        signing = self._mav.signing
+        signing.secret_key = bytes(key)
+        signing.link_id = link_id
+        signing.sign_outgoing = True
+        signing.stream_timestamps = streams
+        signing.allow_unsigned_callback = lambda mav, msg_id: allow_unsigned(msg_id)
+
+    def unsign(self) -> None:
+        """Stop signing and accept unsigned frames again."""
+        signing = self._mav.signing
+        signing.secret_key = None
+        signing.sign_outgoing = False
+        signing.allow_unsigned_callback = None
+
+    @property
+    def signing_timestamp(self) -> int:
+        """The signing timestamp of the next frame sent (10 us units since 2015-01-01); it
+        moves on by one per signed frame and up to any newer timestamp accepted."""
+        return int(self._mav.signing.timestamp)
+
+    @signing_timestamp.setter
+    def signing_timestamp(self, value: int) -> None:
+        self._mav.signing.timestamp = value
+
     def pack(self, message: MavlinkMessage) -> bytes:
         """Encode one message as a MAVLink 2 frame with this end's ids and the next sequence.
 
@@ -136,14 +194,23 @@ class MavlinkCodec:
     def parse(self, data: bytes) -> ParseResult:
         """Feed received bytes; return what they completed. Never raises on remote garbage."""
         messages: list[MavlinkMessage] = []
+        refused: list[tuple[int, int]] = []
         counts = {"crc": 0, "unknown": 0, "garbage": 0, "gaps": 0}
         bad_data_id = self._dialect.MAVLINK_MSG_ID_BAD_DATA
         unknown_id = self._dialect.MAVLINK_MSG_ID_UNKNOWN
+        signing = self._mav.signing
+        streams = dict(signing.stream_timestamps) if signing.secret_key is not None else None
         message = self._mav.parse_char(bytes(data))
         while message is not None:
             msg_id = message.get_msgId()
             buf = bytes(message.get_msgbuf())
-            if msg_id == bad_data_id and getattr(message, "reason", "") == "Bad prefix":
+            reason = getattr(message, "reason", "") if msg_id == bad_data_id else ""
+            if reason == _SIGNATURE_REFUSED:
+                refused.append((buf[_SRC_SYSTEM_OFFSET], buf[_SRC_SYSTEM_OFFSET + 1]))
+                if streams is not None:
+                    signing.stream_timestamps.clear()
+                    signing.stream_timestamps.update(streams)
+            elif reason == "Bad prefix":
                 counts["garbage"] += len(buf)
             elif msg_id in (bad_data_id, unknown_id):
                 counts["unknown" if msg_id == unknown_id else "crc"] += 1
@@ -154,6 +221,8 @@ class MavlinkCodec:
             else:
                 counts["gaps"] += self._track_sequence(message)
                 messages.append(message)
+            if streams is not None and reason != _SIGNATURE_REFUSED:
+                streams = dict(signing.stream_timestamps)
             message = self._mav.parse_char(b"")
         return ParseResult(
             messages=tuple(messages),
@@ -161,6 +230,7 @@ class MavlinkCodec:
             unknown_frames=counts["unknown"],
             garbage_bytes=counts["garbage"],
             sequence_gaps=counts["gaps"],
+            signature_refused=tuple(refused),
         )
 
     def _push_back(self, data: bytes) -> None:

@@ -1,8 +1,11 @@
-"""What the endpoint asks of the runtime, drained from `GcsEndpoint.events()`."""
+"""What the endpoint asks of the runtime, drained from `GcsEndpoint.events()` (the signing
+events are defined in `gcs.signing`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from autopilot.protocol.gcs.signing import SignatureRefused, SigningKeyChanged, SigningTimestampDue
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,4 +49,5 @@ class SystemTimeReceived:
     now: float
 
 
-EndpointEvent = RebootRequested | ShutdownRequested | StorageWriteRequested | SystemTimeReceived
+EndpointEvent = (RebootRequested | ShutdownRequested | StorageWriteRequested | SystemTimeReceived
+                 | SigningKeyChanged | SigningTimestampDue | SignatureRefused)

@@ -50,6 +50,10 @@ class Outbox:
         """Send `message` on the channel `partner` is on."""
         self.items.append(Outgoing(message, partner.channel))
 
+    def to_channel(self, channel: Hashable, message: Any) -> None:
+        """Send `message` on `channel`."""
+        self.items.append(Outgoing(message, channel))
+
     def broadcast(self, message: Any) -> None:
         """Send `message` on every channel."""
         self.items.append(Outgoing(message, None))
