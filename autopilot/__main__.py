@@ -73,12 +73,17 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                              "the MCU-link failsafe acts (default: 0.3, fifteen 50 Hz frames; "
                              "the SITL runner passes more, since a descheduled simulator is "
                              "not a lost link)")
+    parser.add_argument("--signing-key", type=Path, metavar="FILE",
+                        help="MAVLink 2 signing key: a passphrase (its SHA-256, as MAVProxy's "
+                             "'signing setup') or 64 hex digits; mode 0600, owned by you. With "
+                             "a key, unsigned packets are refused (default: signing.key in the "
+                             "data directory, if it exists; SETUP_SIGNING writes it)")
     args = parser.parse_args(list(argv))
     serial: SerialSpec = args.serial
     gcs: list[GcsUrl] = args.gcs or [parse_gcs_url(DEFAULT_GCS_URL)]
     return Config(serial=serial, gcs=tuple(gcs), data_dir=args.data_dir, log_dir=args.log_dir,
                   vehicle_file=args.vehicle, system_id=args.sysid,
-                  mcu_timeout_s=args.mcu_timeout)
+                  mcu_timeout_s=args.mcu_timeout, signing_key_file=args.signing_key)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -25,6 +25,10 @@ DEFAULT_BAUD = 115200
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl listens
 
 
+SIGNING_KEY_FILE = "signing.key"
+"""The signing key file's name in the data directory (without --signing-key)."""
+
+
 class ConfigError(AutopilotError):
     """A command-line value that cannot be used; the message says which and why."""
 
@@ -81,6 +85,8 @@ class Config:
         log_dir: parent of the per-run log folders.
         system_id: MAVLink system id of the vehicle (1..254).
         mcu_timeout_s: wall-clock silence of the MCU link after which it counts as lost (s).
+        signing_key_file: the MAVLink 2 signing key file, or None for `signing.key` in the
+            data directory (`runtime.signing_files`).
     """
 
     serial: SerialSpec
@@ -90,6 +96,13 @@ class Config:
     vehicle_file: Path | None = None
     system_id: int = 1
     mcu_timeout_s: float = 0.3
+    signing_key_file: Path | None = None
+
+    @property
+    def signing_key_path(self) -> Path:
+        """The key file in use."""
+        return self.data_dir / SIGNING_KEY_FILE if self.signing_key_file is None \
+            else self.signing_key_file
 
 
 _HINTS = {

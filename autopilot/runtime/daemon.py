@@ -21,7 +21,13 @@ Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the p
 to HOLD, as the answer to the next sensor frame (the MCU accepts only a command for a tick it
 has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
 and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
-closed; then the persister and the log flusher finish their last writes and the files close.
+closed; then the persister and the log flusher finish their last writes (and the signing
+timestamp its last save) and the files close.
+
+MAVLink 2 signing: the key file (`--signing-key`, `signing_files`) is read at each boot, and a
+key file others could read stops the daemon before anything starts; the endpoint does the
+signing, and asks for the key to be stored (SETUP_SIGNING) and the timestamp to be saved (at
+boot and every 30 s of it), which happens here, off the loop for the timestamp.
 
 A reboot request (param1=1) does the same and then boots again in the same process: a clean
 restart of the task group with every object rebuilt, the parameters and the mission read back
@@ -66,6 +72,12 @@ from autopilot.protocol.gcs.events import (
     SystemTimeReceived,
 )
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
+from autopilot.protocol.gcs.signing import (
+    SigningEvent,
+    SigningKeyChanged,
+    SigningTimestampDue,
+    boot_timestamp,
+)
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
@@ -98,6 +110,7 @@ from autopilot.runtime.logs import (
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
 from autopilot.runtime.serial_port import SerialLink
+from autopilot.runtime.signing_files import read_key, read_timestamp, write_key, write_timestamp
 from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
@@ -169,11 +182,14 @@ class Daemon:
         identity: what the GCS endpoint reports as the vehicle's version.
         autopilot: the core, loaded (`load_core`); the constructor does no I/O.
         store: the data directory the core was loaded from.
+        signing_key: the MAVLink 2 signing key read at boot (`signing_files.read_key`).
+        signing_timestamp: the saved signing timestamp (`signing_files.read_timestamp`).
     """
 
     def __init__(self, config: Config, clock: LoopClock, run_dir: Path,
                  identity: VehicleIdentity, autopilot: Autopilot,
-                 store: DataStore) -> None:
+                 store: DataStore, signing_key: bytes | None = None,
+                 signing_timestamp: int = 0) -> None:
         self._config = config
         self._clock = clock
         self._loop = asyncio.get_running_loop()
@@ -183,6 +199,9 @@ class Daemon:
 
         self.autopilot = autopilot
         self._persister = Persister(store, autopilot.params, autopilot)
+        self._store = store
+        self._signing_key = signing_key
+        self._background: set[asyncio.Task[None]] = set()
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
@@ -192,7 +211,9 @@ class Daemon:
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
-        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now())
+        self.endpoint = GcsEndpoint(
+            self.autopilot, identity, clock.now(), signing_key=signing_key,
+            signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s))
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
@@ -252,6 +273,9 @@ class Daemon:
                 self._close_gcs()
                 self._cancel_timers()
                 self._write_perf(final=True)
+                if self._signing_key is not None:
+                    await self._save_signing_timestamp(
+                        self.endpoint.signing_timestamp(self._clock.now()))
                 self._persister.stop()
                 self._flusher.stop()
         finally:
@@ -393,6 +417,8 @@ class Daemon:
                 self._persister.request_write(event.params, event.mission, done)
             elif isinstance(event, SystemTimeReceived):
                 logger.debug("ground station time %d us", event.unix_time_us)
+            else:
+                self._on_signing_event(event)
         if self._transports:
             deadline = self.endpoint.next_deadline()
             if self._gcs_timer is not None:
@@ -400,6 +426,31 @@ class Daemon:
                 self._gcs_timer = None
             if deadline is not None:
                 self._gcs_timer = self._loop.call_at(deadline, self._on_gcs_timer)
+
+    def _on_signing_event(self, event: SigningEvent) -> None:
+        if isinstance(event, SigningKeyChanged):
+            self._signing_key = event.key
+            try:
+                write_key(self._config.signing_key_path, event.key)
+            except OSError as err:
+                logger.error("signing key not saved in %s: %s", self._config.signing_key_path, err)
+                self.autopilot.notify(StatusText(Severity.ERROR,
+                                                 f"signing key not saved: {err.strerror}"))
+        elif isinstance(event, SigningTimestampDue):
+            task = self._loop.create_task(self._save_signing_timestamp(event.timestamp))
+            self._background.add(task)
+            task.add_done_callback(self._background.discard)
+        else:
+            logger.warning("MAVLink signing: refused packets from %d/%d on %s%s",
+                           event.partner.system_id, event.partner.component_id,
+                           event.partner.channel,
+                           f" and {event.others} other partners" if event.others else "")
+
+    async def _save_signing_timestamp(self, timestamp: int) -> None:
+        try:
+            await asyncio.to_thread(write_timestamp, self._store, timestamp)
+        except OSError as err:
+            logger.error("signing timestamp not saved: %s", err)
 
     def _storage_written(self, token: int, ok: bool) -> None:
         self.endpoint.finish_command(token, ok, self._clock.now())
@@ -442,6 +493,7 @@ def _log_fault(report: FaultReport) -> None:
 
 async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     """One boot: a log folder, the daemon, signal handlers for its lifetime."""
+    signing_key = read_key(config.signing_key_path)  # a bad key file: refused before anything
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
@@ -451,7 +503,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
         store = DataStore(config.data_dir)
-        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store)
+        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store,
+                        signing_key=signing_key, signing_timestamp=read_timestamp(store))
         # Everything loaded so far (the MAVLink dialects' thousands of classes, the core) lives
         # for the whole boot; a full collection walking it takes 8-12 ms, which showed as the
         # p99 of the frame-to-command latency. Freezing it leaves the collector only what the

@@ -53,21 +53,23 @@ class StoredFileError(AutopilotError):
     """A stored file that does not parse; the message says where it went wrong."""
 
 
-def atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes, mode: int = 0o644) -> None:
     """Replace `path` with `data` so that a crash at any point leaves the old or the new file.
 
     Args:
         path: the file to write; its directory must exist.
         data: the complete new contents.
+        mode: the new file's permission bits (0o600 for a secret), from its first byte on.
 
     Raises:
         OSError: the write, fsync or rename failed; `path` is unchanged and the temporary file
             is removed.
     """
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
     try:
         try:
+            os.fchmod(fd, mode)
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
@@ -202,6 +204,11 @@ class DataStore:
     def __init__(self, directory: Path, wall_clock: Callable[[], float] = time.time) -> None:
         self._dir = directory
         self._wall_clock = wall_clock
+
+    @property
+    def directory(self) -> Path:
+        """The data directory."""
+        return self._dir
 
     @property
     def params_path(self) -> Path:
