@@ -533,6 +533,9 @@ async def run(config: Config) -> int:
         LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
     require_crc_check(ardupilotmega, reefglider_mcu)
+    # pymavlink logs every signed frame's fate ("new stream", "sig mismatch") at INFO, before
+    # it has checked the signature: anyone could fill the log. Refusals are counted instead.
+    logging.getLogger("pymavlink").setLevel(logging.WARNING)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)

@@ -37,6 +37,7 @@ BNO055 reports its accelerometer calibrated after 2 s of vehicle time (sitl.sens
 STOP_TIMEOUT_S = 20.0
 """Wall-clock time the runner has after SIGTERM to stop the daemon and exit (s)."""
 RECEIVE_SLICE_S = 0.1
+SIGNING_EPOCH_UNIX_S = 1_420_070_400  # 2015-01-01, the zero of MAVLink signing timestamps
 ARMED = apm.MAV_MODE_FLAG_SAFETY_ARMED
 
 
@@ -122,12 +123,32 @@ class UdpPeer:
         with self._condition:
             return len(self.messages)
 
-    def send(self, message: Any) -> None:
-        """Send one message to the vehicle (after it has been heard)."""
+    def send(self, message: Any) -> bytes:
+        """Send one message to the vehicle (after it has been heard); returns the frame. A
+        signing peer signs with the newest timestamp it has seen, as one pymavlink object
+        that both parses and sends (MAVProxy's) does."""
+        signing = self._packer.signing
+        signing.timestamp = max(signing.timestamp, self._parser.signing.timestamp)
+        frame = bytes(message.pack(self._packer))
+        self.send_raw(frame)
+        return frame
+
+    def send_raw(self, frame: bytes) -> None:
+        """Send bytes as they are (a captured frame, again)."""
         with self._condition:
             address = self.vehicle_address
         assert address is not None, "the vehicle has not been heard yet"
-        self._socket.sendto(message.pack(self._packer), address)
+        self._socket.sendto(frame, address)
+
+    def sign(self, key: bytes | None, link_id: int = 0) -> None:
+        """Sign what this peer sends with `key` (pymavlink's signing, the timestamp from the
+        wall clock as MAVProxy takes it) and check the signatures of what it receives; None
+        stops both."""
+        for mav in (self._packer, self._parser):
+            mav.signing.secret_key = key
+            mav.signing.sign_outgoing = key is not None
+            mav.signing.link_id = link_id
+            mav.signing.timestamp = int((time.time() - SIGNING_EPOCH_UNIX_S) * 1e5)
 
     def wait_for(self, accept: Callable[[Any], bool], timeout_s: float, what: str,
                  since: int = 0) -> tuple[float, Any]:
