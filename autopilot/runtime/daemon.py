@@ -50,6 +50,7 @@ import functools
 import gc
 import json
 import logging
+import logging.handlers
 import signal
 import subprocess
 from collections.abc import Hashable
@@ -115,6 +116,10 @@ from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
 
+DAEMON_LOG_MAX_BYTES = 4 * 1024 * 1024
+DAEMON_LOG_BACKUPS = 4
+"""`daemon.log` is rotated by size (daemon.log.1 ... .4): at most 20 MB of text per boot, however
+long it runs and whatever repeats in it."""
 HOLD_WAIT_S = 0.5  # how long shutdown waits for a frame to answer with HOLD (the MCU's watchdog)
 
 
@@ -198,13 +203,15 @@ class Daemon:
         self.outcome = Outcome.STOP
 
         self.autopilot = autopilot
-        self._persister = Persister(store, autopilot.params, autopilot)
+        self._persister = Persister(store, autopilot.params, autopilot,
+                                    notify=autopilot.notify)
         self._store = store
         self._signing_key = signing_key
         self._background: set[asyncio.Task[None]] = set()
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
+        self._open_failures_at_loss = 0
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
@@ -310,8 +317,21 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
+        """The serial device went away (USB unplugged: it is reopened by path as soon as it is
+        back) or came back; both are logged and told to the operator."""
+        device = self._config.serial.device
         if not connected:
-            logger.warning("MCU serial link down; the link watchdog will report the silence")
+            if self._stop.is_set():
+                return
+            self._open_failures_at_loss = self._serial.open_failures
+            logger.warning("MCU serial %s lost; reopening it when it returns (the link "
+                           "watchdog reports the silence meanwhile)", device)
+            self.autopilot.notify(StatusText(Severity.WARNING, "MCU serial lost, reconnecting"))
+        elif self._serial.opens > 1:
+            logger.warning("MCU serial %s back after %d failed opens (open number %d)", device,
+                           self._serial.open_failures - self._open_failures_at_loss,
+                           self._serial.opens)
+            self.autopilot.notify(StatusText(Severity.NOTICE, "MCU serial reconnected"))
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -332,6 +352,9 @@ class Daemon:
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
+                    else:
+                        logger.warning("MCU restarted: tick %d after %d", event.got,
+                                       event.expected - 1)
                 elif isinstance(event, LinkRestored):
                     logger.info("MCU link restored")
                     self.autopilot.mcu_link_restored()
@@ -497,7 +520,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
-    handler = logging.FileHandler(run_dir / DAEMON_LOG_NAME)
+    handler = logging.handlers.RotatingFileHandler(
+        run_dir / DAEMON_LOG_NAME, maxBytes=DAEMON_LOG_MAX_BYTES, backupCount=DAEMON_LOG_BACKUPS)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(handler)
     try:
