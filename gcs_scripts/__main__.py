@@ -1,6 +1,7 @@
 """`reefglider-gcs SUBCOMMAND`: the operator's tools (also `python -m gcs_scripts`).
 
-Every subcommand takes --connect URL, --timeout S and --source-system N, exits 0 on success
+Every subcommand takes --connect URL, --timeout S, --source-system N and --signing-key FILE
+(a vehicle that signs, see `signing_cmd`), exits 0 on success
 and otherwise prints one line saying why and exits 1 (2 for a command-line mistake).
 """
 
@@ -9,8 +10,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from gcs_scripts import generate_cmd, log_cmd, mission_cmd, monitor, param_cmd, vehicle_cmd
+from gcs_scripts import (
+    generate_cmd,
+    log_cmd,
+    mission_cmd,
+    monitor,
+    param_cmd,
+    signing_cmd,
+    vehicle_cmd,
+)
 from gcs_scripts.link import DEFAULT_SOURCE_SYSTEM, DEFAULT_TIMEOUT_S, DEFAULT_URL, GcsError
 from gcs_scripts.mission_files import MissionFileError
 
@@ -34,11 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
                        f"(default {DEFAULT_TIMEOUT_S:g})")
     group.add_argument("--source-system", type=int, default=DEFAULT_SOURCE_SYSTEM, metavar="N",
                        help=f"this tool's MAVLink system id (default {DEFAULT_SOURCE_SYSTEM})")
+    group.add_argument("--signing-key", type=Path, metavar="FILE",
+                       help="sign with this key file (a passphrase or 64 hex digits, mode 0600) "
+                            "for a vehicle that signs")
     parser = argparse.ArgumentParser(
         prog="reefglider-gcs", description="ReefGlider operator tools (MAVLink, pymavlink).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (mission_cmd, param_cmd, vehicle_cmd, monitor, log_cmd, generate_cmd):
+    for module in (mission_cmd, param_cmd, vehicle_cmd, monitor, log_cmd, generate_cmd,
+                   signing_cmd):
         module.add_parsers(sub, common)
     return parser
 

@@ -34,6 +34,10 @@ COMMAND_RESEND_S = 1.5
 Message = Any  # a pymavlink MAVLink_message; pymavlink has no type hints
 
 
+def _radio_only(mav: Any, msg_id: int) -> bool:
+    return msg_id in (mavlink.MAVLINK_MSG_ID_RADIO_STATUS, mavlink.MAVLINK_MSG_ID_RADIO)
+
+
 class GcsError(Exception):
     """An operator-tool failure; the message is the one-line reason the tool prints."""
 
@@ -61,12 +65,14 @@ class Link:
         url: a mavutil connection string (udpin:, udpout:, tcp:, a serial device).
         source_system: this tool's system id (255, like QGroundControl and MAVProxy).
         timeout_s: how long to wait for the vehicle and for each answer, s.
+        signing_key: MAVLink 2 signing key (32 bytes) for a vehicle that signs, or None.
 
     Raises:
         GcsError: the connection cannot be opened.
     """
 
-    def __init__(self, url: str, source_system: int, timeout_s: float) -> None:
+    def __init__(self, url: str, source_system: int, timeout_s: float,
+                 signing_key: bytes | None = None) -> None:
         if timeout_s <= 0:
             raise GcsError(f"--timeout must be > 0, not {timeout_s:g}")
         self.timeout_s = timeout_s
@@ -84,9 +90,19 @@ class Link:
             raise GcsError(f"cannot open {url}: {exc}") from exc
         self.url = url
         self.mav = self._conn.mav
+        self.sign_with(signing_key)
         self._next_heartbeat = 0.0
         self._vehicle: VehicleId | None = None
         self.last_heartbeat: Message | None = None
+
+    def sign_with(self, key: bytes | None) -> None:
+        """Sign what this link sends with `key` and refuse unsigned frames but RADIO_STATUS and
+        RADIO (pymavlink's MAVLink 2 signing, the timestamp from the clock); None: neither."""
+        if key is None:
+            self._conn.disable_signing()
+        else:
+            self._conn.setup_signing(key, sign_outgoing=True, link_id=0,
+                                     allow_unsigned_callback=_radio_only)
 
     def close(self) -> None:
         """Close the connection."""

@@ -21,6 +21,7 @@ from gcs_scripts.formats import read_mission, write_mission
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
 from gcs_scripts.mission_files import Item, MissionFileError, describe
 from gcs_scripts.setpoints import explain
+from gcs_scripts.signing_cmd import signing_key
 
 MISSION_TYPE = mavlink.MAV_MISSION_TYPE_MISSION
 Progress = Callable[[int, int], None]
@@ -184,7 +185,7 @@ def _progress_line(verb: str) -> Iterator[Progress]:
 
 
 def _open(args: argparse.Namespace) -> Link:
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     link.wait_vehicle()
     return link
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from gcs_scripts.angles import euler_from_quaternion
 from gcs_scripts.link import Link, Message, enum_name, mavlink
+from gcs_scripts.signing_cmd import signing_key
 from gcs_scripts.vehicle_cmd import mode_name
 
 PISTONS = ("FL", "BL", "BR", "FR")
@@ -167,7 +168,7 @@ def render(screen: Screen, url: str, now_s: float) -> list[str]:
 
 def run_monitor(args: argparse.Namespace) -> int:
     """Show the view until Ctrl-C (or one frame with --once)."""
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     with link:
         link.wait_vehicle()
         screen = Screen()

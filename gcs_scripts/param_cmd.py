@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
+from gcs_scripts.signing_cmd import signing_key
 
 PARAM_NAME_MAX = 16
 MISSING_BATCH = 10
@@ -266,7 +267,7 @@ def set_one(link: Link, current: ParamValue, value: float) -> SetResult:
 
 
 def _open(args: argparse.Namespace) -> Link:
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     link.wait_vehicle()
     return link
 

@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 from gcs_scripts.angles import euler_from_quaternion, quaternion_from_euler
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
+from gcs_scripts.signing_cmd import signing_key
 
 ARDUSUB_MODES: dict[str, int] = {
     "STABILIZE": 0,
@@ -71,7 +72,7 @@ def mode_name(custom_mode: int) -> str:
 
 
 def _open(args: argparse.Namespace) -> Link:
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     link.wait_vehicle()
     return link
 
