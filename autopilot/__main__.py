@@ -62,7 +62,7 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                         help="parameters and the stored mission (default: %(default)s)")
     parser.add_argument("--log-dir", type=Path, metavar="DIR",
                         default=default_log_dir(environ),
-                        help="one folder per run with gcs.tlog and ticks.rgl "
+                        help="one folder per run with gcs.tlog and log.bin "
                              "(default: %(default)s)")
     parser.add_argument("--sysid", default=1, metavar="N",
                         type=_argument(parse_system_id),

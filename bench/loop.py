@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 os.environ["MAVLINK20"] = "1"
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import DFReader, mavutil  # noqa: E402
 
 from autopilot.core.state import Mode  # noqa: E402
 from autopilot.model.vehicle import load_vehicle  # noqa: E402
@@ -213,10 +213,12 @@ class Daemon:
         if status != 0:
             raise RuntimeError(f"daemon exited {status}: {(self.work / 'daemon.out').read_text()}")
         (run_dir,) = (self.work / "logs").iterdir()
-        header, _, body = (run_dir / "ticks.rgl").read_bytes().partition(b"\n")
-        columns = json.loads(header.split(b" ", 2)[2])["columns"]
-        last = np.frombuffer(body, dtype="<f8").reshape(-1, len(columns))[-1]
-        self.last_tick = dict(zip(columns, last.tolist(), strict=True))
+        binlog = DFReader.DFReader_binary(str(run_dir / "log.bin"))
+        while binlog.recv_match(type=["STAT", "EST", "TARG"]) is not None:
+            pass
+        last = binlog.messages
+        self.last_tick = {"mode": last["STAT"].Mode, "armed": last["STAT"].Armed,
+                          "depth_m": last["EST"].Depth, "target_depth_m": last["TARG"].Depth}
         return [json.loads(line) for line in (run_dir / "pm.jsonl").read_text().splitlines()]
 
     def describe_last_tick(self) -> str:

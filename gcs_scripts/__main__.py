@@ -19,7 +19,7 @@ EXAMPLES = """examples:
   reefglider-gcs mission upload missions/depth_hold.toml
   reefglider-gcs arm && reefglider-gcs start
   reefglider-gcs monitor
-  reefglider-gcs plot logs/ticks.rgl -o depth_hold.png
+  reefglider-gcs plot logs/20261212-072400/log.bin -o depth_hold.png
 """
 
 

@@ -1,4 +1,5 @@
-"""`reefglider-gcs plot LOG` and `reefglider-gcs log export RUN --csv OUT`."""
+"""`reefglider-gcs plot LOG` and `reefglider-gcs log export RUN --csv OUT`: the run's log.bin
+(DataFlash), or the ticks.rgl of runs from before it, or a .tlog for plot."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_scripts import plot
+from gcs_scripts import binlog, plot
 from gcs_scripts.link import GcsError
 from gcs_scripts.ticklog import (
     FILE_NAME,
@@ -24,8 +25,9 @@ _SIZE = re.compile(r"^(\d+)x(\d+)$")
 
 
 def _read_ticks(path: Path) -> TickLog:
+    """A log.bin or a ticks.rgl (older runs) as the table of tick columns."""
     try:
-        log = read_ticklog(path)
+        log = binlog.read_binlog(path) if binlog.is_binlog(path) else read_ticklog(path)
     except TickLogError as exc:
         raise GcsError(str(exc)) from exc
     if log.torn_bytes:
@@ -36,27 +38,40 @@ def _read_ticks(path: Path) -> TickLog:
 
 def _is_ticklog(path: Path) -> bool:
     try:
+        if binlog.is_binlog(path):
+            return True
         with path.open("rb") as f:
             return f.read(len(MAGIC)) == MAGIC
-    except OSError as exc:
-        raise GcsError(f"{path}: {exc.strerror}") from exc
+    except (OSError, TickLogError) as exc:
+        raise GcsError(str(exc) if isinstance(exc, TickLogError)
+                       else f"{path}: {exc.strerror}") from exc
+
+
+def find_run_log(run: Path) -> Path:
+    """The per-tick log of a run: RUN itself if it is a file, else RUN/log.bin, or the
+    RUN/ticks.rgl of a run from before log.bin."""
+    if run.is_dir() and (run / binlog.FILE_NAME).exists():
+        return run / binlog.FILE_NAME
+    return find_ticklog(run)
 
 
 def load_record(path: Path) -> plot.FlightRecord:
-    """The figure data of LOG: a .tlog, a ticks.rgl, or a run directory holding either.
+    """The figure data of LOG: a log.bin, a ticks.rgl, a .tlog, or a run directory holding one
+    (in that order of preference).
 
     Raises:
         GcsError: nothing readable at `path`.
     """
     if path.is_dir():
-        ticks = path / FILE_NAME
+        ticks = find_run_log(path)
         tlogs = sorted(path.glob("*.tlog"))
         if ticks.exists():
             path = ticks
         elif tlogs:
             path = tlogs[-1]
         else:
-            raise GcsError(f"{path}: no {FILE_NAME} or .tlog in this directory")
+            raise GcsError(f"{path}: no {binlog.FILE_NAME}, {FILE_NAME} or .tlog in this "
+                           "directory")
     if _is_ticklog(path):
         return plot.record_from_ticklog(_read_ticks(path))
     return plot.record_from_tlog(path)
@@ -86,7 +101,7 @@ def run_plot(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     """Export a run's per-tick log to CSV."""
-    log = _read_ticks(find_ticklog(Path(args.run)))
+    log = _read_ticks(find_run_log(Path(args.run)))
     try:
         with open(args.csv, "w", encoding="utf-8", newline="") as out:
             rows = export_csv(log, out)
@@ -110,8 +125,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
         return p
 
     p = parser(sub, "plot", "the paper's figure (depth, roll, pitch vs set points; pistons) "
-               "from a .tlog, a ticks.rgl or a run directory",
-               "reefglider-gcs plot logs/run-1/ticks.rgl -o depth_hold.png", run_plot)
+               "from a log.bin, a .tlog, a ticks.rgl or a run directory",
+               "reefglider-gcs plot logs/20261212-072400/log.bin -o depth_hold.png", run_plot)
     p.add_argument("log", metavar="LOG")
     p.add_argument("-o", "--output", metavar="FILE.png", help="default: LOG with .png")
     p.add_argument("--size", type=parse_size, default=plot.DEFAULT_SIZE_PX, metavar="WxH",
@@ -120,6 +135,6 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
     log = sub.add_parser("log", help="per-tick log tools", description="Per-tick log tools.")
     verbs = log.add_subparsers(dest="verb", required=True, metavar="VERB")
     p = parser(verbs, "export", "export a run's per-tick log to CSV (NaN as empty cells)",
-               "reefglider-gcs log export logs/run-1 --csv run-1.csv", run_export)
-    p.add_argument("run", metavar="RUN", help="a run directory or its ticks.rgl")
+               "reefglider-gcs log export logs/20261212-072400 --csv dive.csv", run_export)
+    p.add_argument("run", metavar="RUN", help="a run directory, its log.bin or its ticks.rgl")
     p.add_argument("--csv", required=True, metavar="OUT")

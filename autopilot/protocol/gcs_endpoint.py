@@ -118,6 +118,7 @@ class GcsEndpoint:
         self._held_events: list[EndpointEvent] = []
         self._ready_events: list[EndpointEvent] = []
         self._statustext_id = 0
+        self._texts_sent: list[StatusText] = []
         self._last_mode: tuple[Mode, bool] | None = None
         self._last_mission: tuple[int, int] | None = None
         self._guided_refused = False
@@ -248,6 +249,11 @@ class GcsEndpoint:
         records, self._tlog = self._tlog, []
         return records
 
+    def texts_sent(self) -> list[StatusText]:
+        """Every STATUSTEXT sent (broadcast or to one partner) since the last call, drained."""
+        texts, self._texts_sent = self._texts_sent, []
+        return texts
+
     def events(self) -> list[EndpointEvent]:
         """Requests for the runtime whose answers have been handed out, drained."""
         events, self._ready_events = self._ready_events, []
@@ -293,6 +299,7 @@ class GcsEndpoint:
         )
 
     def _statustexts(self, text: StatusText) -> list[Any]:
+        self._texts_sent.append(text)
         self._statustext_id = self._statustext_id % _STATUSTEXT_ID_MODULO + 1
         return telemetry.statustext_chunks(text, self._statustext_id)
 

@@ -68,6 +68,7 @@ from autopilot.protocol.mcu_link import (
     SensorFrameReceived,
     TickGap,
 )
+from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
 from autopilot.runtime.config import Config
 from autopilot.runtime.gcs_transport import (
@@ -78,13 +79,13 @@ from autopilot.runtime.gcs_transport import (
     open_or_explain,
 )
 from autopilot.runtime.logs import (
+    BINLOG_NAME,
     DAEMON_LOG_NAME,
     PM_NAME,
-    TICKLOG_NAME,
     TLOG_NAME,
+    BinLog,
     BufferedLog,
     LogFlusher,
-    TickLog,
     Tlog,
     make_run_dir,
 )
@@ -186,10 +187,13 @@ class Daemon:
         self._gcs_timer: asyncio.TimerHandle | None = None
         self.gcs_errors = 0
 
-        self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
+        self.binlog = BinLog(run_dir / BINLOG_NAME,
+                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
+                             dataflash.Build(identity.sw_version, identity.git_hash))
+        self._params_version = autopilot.params.version()
         self.tlog = Tlog(run_dir / TLOG_NAME, clock.unix_offset_s)
         self._pm_log = BufferedLog(run_dir / PM_NAME)
-        self._flusher = LogFlusher([self.ticklog, self.tlog, self._pm_log])
+        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log])
 
     # ------------------------------------------------------------------ life cycle
 
@@ -216,7 +220,7 @@ class Daemon:
 
     async def run(self) -> Outcome:
         """Run until a stop; returns how the boot ended."""
-        self.ticklog.open()
+        self.binlog.open_with(self.autopilot.params.values(), self._param_default)
         self.tlog.open()
         self._pm_log.open()
         try:
@@ -244,7 +248,7 @@ class Daemon:
             self._close_gcs()
             self._cancel_timers()
             self._flusher.stop()
-            for log in (self.ticklog, self.tlog, self._pm_log):
+            for log in (self.binlog, self.tlog, self._pm_log):
                 log.close()
         logger.info("boot ended: %s", self.outcome.name)
         return self.outcome
@@ -290,7 +294,11 @@ class Daemon:
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
-                    self.ticklog.append_row(result.record.row())
+                    self.binlog.append_row(result.record.row())
+                    if self.autopilot.params.version() != self._params_version:
+                        self._params_version = self.autopilot.params.version()
+                        self.binlog.append_params(self.autopilot.params.values(),
+                                                  self._param_default)
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
@@ -302,6 +310,9 @@ class Daemon:
             logger.exception("the control path failed; stopping without HOLD "
                              "(the MCU watchdog surfaces the vehicle)")
             self.request_stop(Outcome.FAILED)
+
+    def _param_default(self, name: str) -> float:
+        return self.autopilot.params.spec(name).default
 
     def _arm_mcu_timer(self) -> None:
         deadline = self._mcu.next_deadline()
@@ -368,6 +379,8 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        for text in self.endpoint.texts_sent():
+            self.binlog.append_text(text.text)
         for event in self.endpoint.events():
             if isinstance(event, RebootRequested):
                 logger.info("reboot requested by a ground station")

@@ -1,4 +1,4 @@
-"""The run's log folder: the `.tlog`, the per-tick log `ticks.rgl`, the PM records.
+"""The run's log folder: the `.tlog`, the per-tick DataFlash log `log.bin`, the PM records.
 
 One folder per run under `--log-dir`, named by the UTC start time (`20261212-072400`, with `-1`,
 `-2` ... if that exists), holding:
@@ -6,8 +6,8 @@ One folder per run under `--log-dir`, named by the UTC start time (`20261212-072
 - `gcs.tlog`: every MAVLink message to and from ground stations, each as an 8-byte big-endian
   microsecond Unix timestamp followed by the raw message bytes (the format pymavlink's
   `mavlogdump.py` and MAVProxy read).
-- `ticks.rgl`: the first line is `REEFGLIDER-TICKLOG 1 ` + `{"columns": [...]}` + `\\n`, then one
-  record per tick of len(columns) little-endian float64 (read by gcs_scripts).
+- `log.bin`: the per-tick log as an ArduPilot DataFlash log (`autopilot.runtime.dataflash`),
+  with the parameters, mode changes and the texts the vehicle sent.
 - `pm.jsonl`: one JSON object per PM record (every 10 s) and a final run summary.
 - `daemon.log`: the daemon's logging output.
 
@@ -19,18 +19,18 @@ delays the log, never a command.
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import struct
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import BinaryIO
 
+from autopilot.runtime import dataflash
+
 logger = logging.getLogger(__name__)
 
-TICKLOG_MAGIC = b"REEFGLIDER-TICKLOG 1 "
-TICKLOG_NAME = "ticks.rgl"
+BINLOG_NAME = "log.bin"
 TLOG_NAME = "gcs.tlog"
 PM_NAME = "pm.jsonl"
 DAEMON_LOG_NAME = "daemon.log"
@@ -123,36 +123,62 @@ class BufferedLog:
         self._file = None
 
 
-class TickLog(BufferedLog):
-    """`ticks.rgl`: a JSON header line, then one float64 record per tick.
+class BinLog(BufferedLog):
+    """`log.bin`: the per-tick log as a DataFlash log (see `autopilot.runtime.dataflash`).
 
     Args:
         path: the file.
-        columns: the record's column names (TickRecord.columns()).
+        layout: how the tick record's columns map onto record types.
+        build: the software version written into VER and the first MSG.
     """
 
-    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+    def __init__(self, path: Path, layout: dataflash.TickLayout, build: dataflash.Build) -> None:
         super().__init__(path)
-        self.columns = tuple(columns)
-        self._record = struct.Struct(f"<{len(self.columns)}d")
+        self.layout = layout
+        self._build = build
+        self._previous: Sequence[float | int] | None = None
+        self._params: dict[str, float] = {}
+        self._time_us = 0
         self.rows = 0
         self.rows_refused = 0
 
-    def open(self, header: bytes = b"") -> None:
-        """Create the file with its header line."""
-        line = TICKLOG_MAGIC + json.dumps({"columns": list(self.columns)}).encode() + b"\n"
-        super().open(line + header)
+    def open_with(self, params: Mapping[str, float], defaults: Callable[[str], float]) -> None:
+        """Create the file with the preamble and every parameter's value (blocking; once)."""
+        self._params = dict(params)
+        super().open(dataflash.preamble(self.layout, self._build)
+                     + dataflash.param_records(0, params, defaults))
 
-    def append_row(self, row: Sequence[float]) -> None:
-        """Queue one tick's record. A row of the wrong length is counted, logged and skipped."""
-        if len(row) != len(self.columns):
+    def append_row(self, row: Sequence[float | int]) -> None:
+        """Queue one tick's records (and MODE / EV when the mode or armed state changed).
+
+        A row that does not fit the layout is counted, logged once and skipped."""
+        try:
+            time_us = self.layout.time_us(row)
+            data = self.layout.pack_tick(row, time_us)
+            events = self.layout.events(time_us, self._previous, row)
+        except (struct.error, ValueError, TypeError, IndexError) as err:
             self.rows_refused += 1
             if self.rows_refused == 1:
-                logger.error("tick record of %d values for %d columns skipped (logged once)",
-                             len(row), len(self.columns))
+                logger.error("tick record not logged (%s; logged once)", err)
             return
-        self.append(self._record.pack(*row))
+        self.append(events)
+        self.append(data)
+        self._previous = row
+        self._time_us = time_us
         self.rows += 1
+
+    def append_params(self, params: Mapping[str, float],
+                      defaults: Callable[[str], float]) -> None:
+        """Queue PARM records for the parameters whose value changed since the last call."""
+        changed = {name: value for name, value in params.items()
+                   if self._params.get(name) != value}
+        self._params.update(changed)
+        if changed:
+            self.append(dataflash.param_records(self._time_us, changed, defaults))
+
+    def append_text(self, text: str) -> None:
+        """Queue MSG records of a text the vehicle sent."""
+        self.append(dataflash.text_records(self._time_us, text))
 
 
 class Tlog(BufferedLog):

@@ -12,9 +12,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from pymavlink import mavutil
+from pymavlink import DFReader, mavutil
 
-from autopilot.core.autopilot import TickRecord
 from autopilot.core.state import CommandFlags, Mode
 from tests.runtime.harness import DaemonProcess, McuPlayer
 
@@ -115,17 +114,19 @@ def test_ground_station_flies_the_real_daemon(mcu: McuPlayer, gcs: Any, tmp_path
     assert {("HEARTBEAT", 1), ("HEARTBEAT", 255), ("COMMAND_LONG", 255),
             ("COMMAND_ACK", 1), ("GLOBAL_POSITION_INT", 1)} <= seen
 
-    header, _, body = (run_dir / "ticks.rgl").read_bytes().partition(b"\n")
-    columns = json.loads(header.removeprefix(b"REEFGLIDER-TICKLOG 1 "))["columns"]
-    assert tuple(columns) == TickRecord.columns()
-    rows = np.frombuffer(body, dtype="<f8").reshape(-1, len(columns))
-    assert len(rows) >= 50
-    assert np.all(np.diff(rows[:, columns.index("tick")]) >= 1)  # in order, none twice
-    np.testing.assert_allclose(rows[-1, columns.index("depth_m")], 0.5, atol=0.005)
+    binlog = DFReader.DFReader_binary(str(run_dir / "log.bin"))
+    ticks, depths = [], []
+    while (message := binlog.recv_match(type=["MCU", "EST"])) is not None:
+        (ticks if message.get_type() == "MCU" else depths).append(
+            message.Tick if message.get_type() == "MCU" else message.Depth)
+    assert len(ticks) == len(depths) >= 50
+    assert np.all(np.diff(ticks) >= 1)  # in order, none twice
+    np.testing.assert_allclose(depths[-1], 0.5, atol=0.005)
+    assert binlog.params["DEPTH_P"] > 0  # the parameters are in the log
 
     records = [json.loads(line) for line in (run_dir / "pm.jsonl").read_text().splitlines()]
     assert records[-1]["type"] == "RUN"
-    assert records[-1]["ticks"] == len(rows)
+    assert records[-1]["ticks"] == len(ticks)
     assert records[-2]["type"] == "PM" and records[-2]["crc_errors"] == 0
 
 
