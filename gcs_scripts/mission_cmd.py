@@ -12,18 +12,16 @@ by MISSION_ACK.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from gcs_scripts.formats import read_mission, write_mission
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
 from gcs_scripts.mission_files import Item, MissionFileError, describe
+from gcs_scripts.progress import Progress, progress_line
 from gcs_scripts.setpoints import explain
 
 MISSION_TYPE = mavlink.MAV_MISSION_TYPE_MISSION
-Progress = Callable[[int, int], None]
 
 
 def _ours(link: Link) -> Callable[[Message], bool]:
@@ -161,28 +159,6 @@ def clear(link: Link) -> None:
 # The subcommands.
 
 
-@contextlib.contextmanager
-def _progress_line(verb: str) -> Iterator[Progress]:
-    """A progress line on stderr, rewritten in place; a transfer that stops half-way still ends
-    the line, so the error printed after it starts on a line of its own."""
-    line_open = False
-
-    def show(done: int, total: int) -> None:
-        nonlocal line_open
-        sys.stderr.write(f"\r{verb} item {done}/{total}")
-        line_open = done != total
-        if not line_open:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    try:
-        yield show
-    finally:
-        if line_open:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def _open(args: argparse.Namespace) -> Link:
     link = Link(args.connect, args.source_system, args.timeout)
     link.wait_vehicle()
@@ -192,7 +168,7 @@ def _open(args: argparse.Namespace) -> Link:
 def run_upload(args: argparse.Namespace) -> int:
     """Upload FILE; print what was accepted."""
     items = read_mission(Path(args.file))
-    with _open(args) as link, _progress_line("uploading") as progress:
+    with _open(args) as link, progress_line("uploading item") as progress:
         upload(link, items, progress)
     print(f"vehicle accepted {len(items)} items from {args.file}")
     return 0
@@ -200,7 +176,7 @@ def run_upload(args: argparse.Namespace) -> int:
 
 def run_download(args: argparse.Namespace) -> int:
     """Download into FILE (format from its extension)."""
-    with _open(args) as link, _progress_line("downloading") as progress:
+    with _open(args) as link, progress_line("downloading item") as progress:
         items = download(link, progress)
     try:
         write_mission(items, Path(args.file), title="downloaded from the vehicle")
@@ -224,7 +200,7 @@ def run_show(args: argparse.Namespace) -> int:
         items = read_mission(Path(args.file))
         source = args.file
     else:
-        with _open(args) as link, _progress_line("downloading") as progress:
+        with _open(args) as link, progress_line("downloading item") as progress:
             items = download(link, progress)
         source = "the vehicle"
     print(f"{len(items)} items in {source}")

@@ -3,6 +3,7 @@ and `python -m gcs_scripts`."""
 
 from __future__ import annotations
 
+import io
 import socket
 import subprocess
 import sys
@@ -12,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from gcs_scripts.__main__ import main
-from gcs_scripts.mission_cmd import _progress_line
+from gcs_scripts.progress import progress_line
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -109,13 +110,33 @@ def test_a_refused_tcp_connection_fails_at_once(capsys: pytest.CaptureFixture[st
     assert "cannot open tcp:127.0.0.1:" in capsys.readouterr().err
 
 
-def test_a_transfer_stopped_half_way_still_ends_its_progress_line(
-        capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(RuntimeError), _progress_line("uploading") as progress:
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_on_a_terminal_a_stopped_transfer_still_ends_its_progress_line() -> None:
+    out = _Terminal()
+    with pytest.raises(RuntimeError), progress_line("uploading item", stream=out) as progress:
         progress(1, 3)
         progress(2, 3)
         raise RuntimeError("vehicle refused item 1")
-    assert capsys.readouterr().err == "\ruploading item 1/3\ruploading item 2/3\n"
-    with _progress_line("downloading") as progress:
+    assert out.getvalue() == "\ruploading item 1/3\ruploading item 2/3\n"
+    out = _Terminal()
+    with progress_line("downloading item", stream=out) as progress:
         progress(3, 3)
-    assert capsys.readouterr().err == "\rdownloading item 3/3\n"
+    assert out.getvalue() == "\rdownloading item 3/3\n"
+
+
+def test_off_a_terminal_progress_is_one_line_per_step() -> None:
+    out = io.StringIO()
+    with progress_line("uploading item", stream=out) as progress:
+        for done in range(1, 4):
+            progress(done, 3)
+    assert out.getvalue() == "uploading item 1/3\nuploading item 2/3\nuploading item 3/3\n"
+    out = io.StringIO()
+    with progress_line("downloading", "bytes", steps=4, stream=out) as progress:
+        for done in range(0, 1001, 50):
+            progress(done, 1000)
+    assert out.getvalue().splitlines() == [f"downloading {n}/1000 bytes"
+                                           for n in (0, 250, 500, 750, 1000)]
