@@ -15,6 +15,8 @@ from autopilot.errors import AutopilotError
 from autopilot.runtime import daemon
 from autopilot.runtime.config import (
     DEFAULT_GCS_URL,
+    DEFAULT_LOG_MAX_MB,
+    DEFAULT_LOG_RATE_KB_S,
     Config,
     ConfigError,
     GcsUrl,
@@ -22,6 +24,8 @@ from autopilot.runtime.config import (
     default_data_dir,
     default_log_dir,
     parse_gcs_url,
+    parse_log_max_mb,
+    parse_log_rate,
     parse_mcu_timeout,
     parse_serial_spec,
     parse_system_id,
@@ -73,12 +77,22 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                              "the MCU-link failsafe acts (default: 0.3, fifteen 50 Hz frames; "
                              "the SITL runner passes more, since a descheduled simulator is "
                              "not a lost link)")
+    parser.add_argument("--log-max-mb", default=DEFAULT_LOG_MAX_MB, metavar="MB",
+                        type=_argument(parse_log_max_mb),
+                        help="cap on the run folders in --log-dir together: the oldest runs are "
+                             "removed first, never the current one; 'none' for no cap "
+                             "(default: %(default)g)")
+    parser.add_argument("--log-rate", default=DEFAULT_LOG_RATE_KB_S, metavar="KB/S",
+                        type=_argument(parse_log_rate),
+                        help="log download over MAVLink, per ground station "
+                             "(default: %(default)g kB/s)")
     args = parser.parse_args(list(argv))
     serial: SerialSpec = args.serial
     gcs: list[GcsUrl] = args.gcs or [parse_gcs_url(DEFAULT_GCS_URL)]
     return Config(serial=serial, gcs=tuple(gcs), data_dir=args.data_dir, log_dir=args.log_dir,
                   vehicle_file=args.vehicle, system_id=args.sysid,
-                  mcu_timeout_s=args.mcu_timeout)
+                  mcu_timeout_s=args.mcu_timeout, log_max_mb=args.log_max_mb,
+                  log_rate_kb_s=args.log_rate)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -14,6 +14,7 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.log_service`: LOG_REQUEST_LIST / _DATA / _END, LOG_ERASE (the runs' log.bin files).
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
   SET_ATTITUDE_TARGET (roll and pitch from the quaternion), REQUEST_DATA_STREAM, and
@@ -55,6 +56,12 @@ from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, Comm
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs.ftp_refusal import ftp_reply
+from autopilot.protocol.gcs.log_service import (
+    NO_LOGS,
+    LogFiles,
+    LogService,
+    LogTransferConfig,
+)
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
 from autopilot.protocol.gcs.requests import VehicleIdentity
@@ -113,9 +120,13 @@ class GcsEndpoint:
         vehicle: the core, as the protocol layer may see it.
         identity: system and component id, version and git hash.
         now: monotonic time at start, s (time_boot_ms counts from here).
+        log_files: the logs the log protocol serves (None: none).
+        log_transfer: the log protocol's pacing (None: the defaults).
     """
 
-    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float) -> None:
+    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float,
+                 log_files: LogFiles | None = None,
+                 log_transfer: LogTransferConfig | None = None) -> None:
         self._vehicle = vehicle
         self._identity = identity
         self._boot_s = now
@@ -142,6 +153,9 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._logs = LogService(log_files or NO_LOGS, self._outbox, self._notify,
+                                lambda: self._vehicle.status().armed,
+                                log_transfer or LogTransferConfig())
 
     # Channels.
 
@@ -168,6 +182,7 @@ class GcsEndpoint:
         self._commands.forget_channel(channel)
         self._params.forget_channel(channel)
         self._missions.forget_channel(channel)
+        self._logs.forget_channel(channel)
         self._frames = [(ch, frame) for ch, frame in self._frames if ch != channel]
 
     def channel_stats(self, channel: Hashable) -> ChannelStats:
@@ -234,6 +249,7 @@ class GcsEndpoint:
             ("command timers", lambda: self._commands.poll(now)),
             ("parameter timers", lambda: self._params.poll(now)),
             ("mission timers", lambda: self._missions.poll(now)),
+            ("log transfers", lambda: self._logs.poll(now)),
         )
         for where, step in steps:
             self._faults.guard(where, step, None, now)
@@ -245,7 +261,7 @@ class GcsEndpoint:
         """When `poll` next has something to do, s (None with no channel and no timer)."""
         deadlines = [c.schedule.next_deadline() for c in self._channels.values()]
         deadlines += [self._commands.next_deadline(), self._params.next_deadline(),
-                      self._missions.next_deadline()]
+                      self._missions.next_deadline(), self._logs.next_deadline()]
         return min((d for d in deadlines if d is not None), default=None)
 
     # Out.
@@ -364,6 +380,7 @@ class GcsEndpoint:
             self._fault_reports.append(report)
         self._send_outbox(now)
         self._held_events += self._commands.drain_events()
+        self._held_events += self._logs.drain_events()
 
     def _send_outbox(self, now: float) -> None:
         for outgoing in self._outbox.drain():
@@ -494,6 +511,19 @@ class GcsEndpoint:
         self._guided_refused = not accepted
 
 
+    def _on_log_request_list(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_list(partner, message.start, message.end, now)
+
+    def _on_log_request_data(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_data(partner, message.id, message.ofs, message.count, now)
+
+    def _on_log_erase(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_erase(partner)
+
+    def _on_log_request_end(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_end(partner)
+
+
 _Handler = Callable[[GcsEndpoint, Partner, Any, float], None]
 
 _HANDLERS: dict[int, _Handler] = {
@@ -521,5 +551,9 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_LIST: GcsEndpoint._on_log_request_list,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_DATA: GcsEndpoint._on_log_request_data,
+    mavlink.MAVLINK_MSG_ID_LOG_ERASE: GcsEndpoint._on_log_erase,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_END: GcsEndpoint._on_log_request_end,
 }
 """Received message id -> handler; other ids are counted as received and ignored."""

@@ -23,6 +23,8 @@ from autopilot.errors import AutopilotError
 
 DEFAULT_BAUD = 115200
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl listens
+DEFAULT_LOG_MAX_MB = 2000.0  # about 25 hours of log.bin at 1.3 MB/min
+DEFAULT_LOG_RATE_KB_S = 200.0
 
 
 class ConfigError(AutopilotError):
@@ -81,6 +83,9 @@ class Config:
         log_dir: parent of the per-run log folders.
         system_id: MAVLink system id of the vehicle (1..254).
         mcu_timeout_s: wall-clock silence of the MCU link after which it counts as lost (s).
+        log_max_mb: cap on the run folders under log_dir together, MB (None: no cap); the
+            oldest runs are removed first, never the current one.
+        log_rate_kb_s: log download pace over MAVLink, per ground station, kB/s.
     """
 
     serial: SerialSpec
@@ -90,6 +95,8 @@ class Config:
     vehicle_file: Path | None = None
     system_id: int = 1
     mcu_timeout_s: float = 0.3
+    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
+    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
 
 
 _HINTS = {
@@ -190,6 +197,38 @@ def parse_mcu_timeout(text: str) -> float:
         value = math.nan
     if not low <= value <= high:
         raise ConfigError(f"MCU timeout {text!r}: expected seconds from {low:g} to {high:g}")
+    return value
+
+
+def parse_log_max_mb(text: str) -> float | None:
+    """Parse `--log-max-mb` (MB; "none" for no cap).
+
+    Raises:
+        ConfigError: neither "none" nor a number of at least 1.
+    """
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 1.0 <= value < math.inf:
+        raise ConfigError(f"log cap {text!r}: expected megabytes (at least 1) or 'none'")
+    return value
+
+
+def parse_log_rate(text: str) -> float:
+    """Parse `--log-rate` (kB/s of log download per ground station).
+
+    Raises:
+        ConfigError: not a number from 1 to 100000.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 1.0 <= value <= 100_000.0:
+        raise ConfigError(f"log rate {text!r}: expected kB/s from 1 to 100000")
     return value
 
 

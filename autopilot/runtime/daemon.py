@@ -57,12 +57,14 @@ from autopilot.core.params import ParamStore, default_param_specs
 from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.gcs.events import (
+    LogEraseRequested,
     RebootRequested,
     ShutdownRequested,
     StorageWriteRequested,
     SystemTimeReceived,
 )
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
+from autopilot.protocol.gcs.log_service import LogTransferConfig
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
@@ -94,6 +96,7 @@ from autopilot.runtime.logs import (
     make_run_dir,
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
+from autopilot.runtime.run_logs import RunLogs
 from autopilot.runtime.serial_port import SerialLink
 from autopilot.runtime.storage import DataStore, Persister
 
@@ -189,7 +192,15 @@ class Daemon:
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
-        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now())
+        self.binlog = BinLog(run_dir / BINLOG_NAME,
+                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
+                             dataflash.Build(identity.sw_version, identity.git_hash))
+        max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
+        self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
+                                max_bytes, self._tell_operator)
+        self.endpoint = GcsEndpoint(
+            self.autopilot, identity, clock.now(), log_files=self.run_logs,
+            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3))
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
@@ -197,13 +208,10 @@ class Daemon:
         self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
-        self.binlog = BinLog(run_dir / BINLOG_NAME,
-                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
-                             dataflash.Build(identity.sw_version, identity.git_hash))
         self._params_version = autopilot.params.version()
         self.tlog = Tlog(run_dir / TLOG_NAME, clock.unix_offset_s)
         self._pm_log = BufferedLog(run_dir / PM_NAME)
-        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log])
+        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log], self._tell_operator)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -244,6 +252,7 @@ class Daemon:
                 pm_task = group.create_task(self._report_perf())
                 group.create_task(self._persister.run())
                 group.create_task(self._flusher.run())
+                group.create_task(self.run_logs.run())
                 await self._stop.wait()
                 if self.outcome is not Outcome.FAILED:
                     await self._hold_pistons()
@@ -254,6 +263,7 @@ class Daemon:
                 self._write_perf(final=True)
                 self._persister.stop()
                 self._flusher.stop()
+                self.run_logs.stop()
         finally:
             self._close_gcs()
             self._cancel_timers()
@@ -320,6 +330,11 @@ class Daemon:
             logger.exception("the control path failed; stopping without HOLD "
                              "(the MCU watchdog surfaces the vehicle)")
             self.request_stop(Outcome.FAILED)
+
+    def _tell_operator(self, text: str, problem: bool) -> None:
+        """A STATUSTEXT from the runtime (logs): ERROR for a problem, INFO otherwise."""
+        self.autopilot.notify(StatusText(Severity.ERROR if problem else Severity.INFO, text))
+        self._pump_gcs()
 
     def _param_default(self, name: str) -> float:
         return self.autopilot.params.spec(name).default
@@ -400,6 +415,9 @@ class Daemon:
             elif isinstance(event, StorageWriteRequested):
                 done = functools.partial(self._storage_written, event.token)
                 self._persister.request_write(event.params, event.mission, done)
+            elif isinstance(event, LogEraseRequested):
+                logger.info("log erase requested by a ground station")
+                self.run_logs.request_erase()
             elif isinstance(event, SystemTimeReceived):
                 logger.debug("ground station time %d us", event.unix_time_us)
         if self._transports:

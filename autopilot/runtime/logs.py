@@ -19,6 +19,7 @@ delays the log, never a command.
 from __future__ import annotations
 
 import asyncio
+import errno
 import logging
 import struct
 import time
@@ -204,18 +205,24 @@ class LogFlusher:
     """Flushes the run's logs every period and closes them on `stop()`.
 
     It ends on `stop()` rather than by cancellation, so a flush in its worker thread is always
-    awaited to its end before the files close.
+    awaited to its end before the files close. A write that fails (a full disk) is logged and
+    told to the operator once, and again when writing works again; the tick goes on either way,
+    and up to MAX_UNWRITTEN_BYTES per file wait in memory for the next try.
 
     Args:
         logs: the writers to flush.
+        tell: says a text to the operator (a STATUSTEXT); True for a problem.
         period_s: the longest a record stays in memory, s.
     """
 
-    def __init__(self, logs: Sequence[BufferedLog], period_s: float = FLUSH_PERIOD_S) -> None:
+    def __init__(self, logs: Sequence[BufferedLog], tell: Callable[[str, bool], None],
+                 period_s: float = FLUSH_PERIOD_S) -> None:
         self._logs = tuple(logs)
+        self._tell = tell
         self._period_s = period_s
         self._wake = asyncio.Event()  # binds to the running loop on first use
         self._stopping = False
+        self._failing: set[Path] = set()
 
     def stop(self) -> None:
         """Make `run()` flush, close every log and return."""
@@ -233,9 +240,27 @@ class LogFlusher:
                 try:
                     await log.flush()
                 except OSError as err:
-                    logger.error("writing %s failed: %s", log.path, err)
+                    self._failed(log, err)
+                else:
+                    self._succeeded(log)
         for log in self._logs:
             try:
                 log.close()
             except OSError as err:
                 logger.error("closing %s failed: %s", log.path, err)
+
+    def _failed(self, log: BufferedLog, err: OSError) -> None:
+        logger.error("writing %s failed: %s", log.path, err)
+        if log.path in self._failing:
+            return
+        self._failing.add(log.path)
+        what = "disk full" if err.errno == errno.ENOSPC else err.strerror or str(err)
+        self._tell(f"Log {log.path.name} not written: {what}; flying goes on", True)
+
+    def _succeeded(self, log: BufferedLog) -> None:
+        if log.path not in self._failing:
+            return
+        self._failing.discard(log.path)
+        lost = f", {log.bytes_dropped} bytes lost" if log.bytes_dropped else ""
+        logger.info("writing %s works again%s", log.path, lost)
+        self._tell(f"Log {log.path.name} written again{lost}", False)

@@ -28,6 +28,7 @@ from autopilot.core.state import (
     VehicleStatus,
 )
 from autopilot.errors import ParamError
+from autopilot.protocol.gcs.log_service import LogFiles, LogTransferConfig
 from autopilot.protocol.gcs.wire_extras import ExtraMessage
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 
@@ -282,10 +283,12 @@ class Harness:
     """An endpoint, a fake vehicle and fake ground stations on a float clock."""
 
     def __init__(self, *gcs: FakeGcs, vehicle: FakeVehicle | None = None,
-                 identity: VehicleIdentity = IDENTITY) -> None:
+                 identity: VehicleIdentity = IDENTITY, log_files: LogFiles | None = None,
+                 log_transfer: LogTransferConfig | None = None) -> None:
         self.vehicle = vehicle if vehicle is not None else FakeVehicle()
         self.now = 0.0
-        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now)
+        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now, log_files=log_files,
+                                    log_transfer=log_transfer)
         self.gcs = {g.channel: g for g in gcs}
         self.bytewise = False
         for g in gcs:

@@ -46,7 +46,7 @@ def test_tlog_is_read_by_pymavlink(tmp_path: Path) -> None:
 def test_flusher_writes_every_period_and_closes_on_stop(tmp_path: Path) -> None:
     log = BufferedLog(tmp_path / "pm.jsonl")
     log.open(b"head\n")
-    flusher = LogFlusher([log], period_s=0.01)
+    flusher = LogFlusher([log], lambda text, problem: None, period_s=0.01)
 
     async def scenario() -> None:
         async with asyncio.TaskGroup() as group:

@@ -46,4 +46,11 @@ class SystemTimeReceived:
     now: float
 
 
-EndpointEvent = RebootRequested | ShutdownRequested | StorageWriteRequested | SystemTimeReceived
+@dataclass(frozen=True, slots=True)
+class LogEraseRequested:
+    """LOG_ERASE while disarmed: remove every log but the current run's (the runtime says what it
+    removed with a STATUSTEXT)."""
+
+
+EndpointEvent = (RebootRequested | ShutdownRequested | StorageWriteRequested | SystemTimeReceived
+                 | LogEraseRequested)
