@@ -1,16 +1,19 @@
-"""`reefglider-gcs plot LOG` and `reefglider-gcs log export RUN --csv OUT`: the run's log.bin
-(DataFlash), or the ticks.rgl of runs from before it, or a .tlog for plot."""
+"""`reefglider-gcs plot LOG`, `log export RUN --csv OUT` (a run's log.bin, or the ticks.rgl of
+runs from before it; plot also reads a .tlog), and `log list` / `log download N -o FILE` over
+MAVLink's log protocol."""
 
 from __future__ import annotations
 
 import argparse
 import re
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_scripts import binlog, plot
-from gcs_scripts.link import GcsError
+from gcs_scripts import binlog, log_transfer, plot
+from gcs_scripts.link import GcsError, Link
+from gcs_scripts.progress import progress_line
 from gcs_scripts.ticklog import (
     FILE_NAME,
     MAGIC,
@@ -111,6 +114,52 @@ def run_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _open(args: argparse.Namespace) -> Link:
+    link = Link(args.connect, args.source_system, args.timeout)
+    link.wait_vehicle()
+    return link
+
+
+def _when(time_utc_s: int) -> str:
+    if not time_utc_s:
+        return "time unknown"
+    return time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(time_utc_s))
+
+
+def run_list(args: argparse.Namespace) -> int:
+    """Print the vehicle's logs."""
+    with _open(args) as link:
+        entries = log_transfer.list_logs(link)
+    if not entries:
+        print("the vehicle has no logs")
+        return 0
+    print(f"{len(entries)} logs on the vehicle (the last one is the current run):")
+    for entry in entries:
+        print(f"{entry.log_id:4d}  {entry.size_bytes / 1e6:9.3f} MB  {_when(entry.time_utc_s)}")
+    return 0
+
+
+def run_download(args: argparse.Namespace) -> int:
+    """Download log N into FILE."""
+    out = Path(args.output or f"log{args.log_id}.bin")
+    with _open(args) as link:
+        entries = {e.log_id: e for e in log_transfer.list_logs(link)}
+        if args.log_id not in entries:
+            raise GcsError(f"no log {args.log_id} on the vehicle "
+                           f"({len(entries)} logs: ids 0 to {len(entries) - 1})")
+        start = time.monotonic()
+        with progress_line(f"log {args.log_id}", "bytes", steps=10) as progress:
+            data = log_transfer.download_log(link, entries[args.log_id], progress)
+        elapsed = max(time.monotonic() - start, 1e-6)
+    try:
+        out.write_bytes(data)
+    except OSError as exc:
+        raise GcsError(f"{out}: {exc.strerror}") from exc
+    print(f"wrote log {args.log_id} to {out} ({len(data)} bytes in {elapsed:.1f} s, "
+          f"{len(data) / elapsed / 1e3:.0f} kB/s)")
+    return 0
+
+
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
                 common: argparse.ArgumentParser) -> None:
     """Register `plot` and `log export`."""
@@ -132,9 +181,17 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
     p.add_argument("--size", type=parse_size, default=plot.DEFAULT_SIZE_PX, metavar="WxH",
                    help="image size in pixels (default 1200x900)")
     p.add_argument("--title", help="figure title (default: the log's name)")
-    log = sub.add_parser("log", help="per-tick log tools", description="Per-tick log tools.")
+    log = sub.add_parser("log", help="list, download and export the vehicle's logs",
+                         description="The vehicle's logs: list and download them over MAVLink "
+                                     "(the log protocol), export a run's log.bin to CSV.")
     verbs = log.add_subparsers(dest="verb", required=True, metavar="VERB")
     p = parser(verbs, "export", "export a run's per-tick log to CSV (NaN as empty cells)",
                "reefglider-gcs log export logs/20261212-072400 --csv dive.csv", run_export)
     p.add_argument("run", metavar="RUN", help="a run directory, its log.bin or its ticks.rgl")
     p.add_argument("--csv", required=True, metavar="OUT")
+    parser(verbs, "list", "list the vehicle's logs (id, size, start time)",
+           "reefglider-gcs log list", run_list)
+    p = parser(verbs, "download", "download the vehicle's log N over MAVLink",
+               "reefglider-gcs log download 3 -o dive3.bin", run_download)
+    p.add_argument("log_id", metavar="N", type=int, help="the log's id from `log list`")
+    p.add_argument("-o", "--output", metavar="FILE", help="default: logN.bin")

@@ -239,6 +239,7 @@ class Daemon:
     async def run(self) -> Outcome:
         """Run until a stop; returns how the boot ended."""
         self.binlog.open_with(self.autopilot.params.values(), self._param_default)
+        await self.run_logs.scan()
         self.tlog.open()
         self._pm_log.open()
         try:

@@ -189,10 +189,15 @@ class RunLogs:
 
     # The task.
 
-    async def run(self) -> None:
-        """Scan, prune and load blocks until `stop()`."""
-        await self._prune()
+    async def scan(self) -> None:
+        """List the runs now (in a worker thread): call it before ground stations connect, so
+        the first LOG_REQUEST_LIST sees them."""
         self._runs = await asyncio.to_thread(scan_runs, self._log_dir)
+
+    async def run(self) -> None:
+        """Prune, scan and load blocks until `stop()`."""
+        await self._prune()
+        await self.scan()
         next_scan = time.monotonic() + CATALOGUE_PERIOD_S
         next_prune = time.monotonic() + PRUNE_PERIOD_S
         while not self._stopping:

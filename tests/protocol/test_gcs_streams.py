@@ -79,7 +79,10 @@ def test_telemetry_values_follow_the_conventions() -> None:
     assert hud.heading == 90 and hud.throttle == 44  # mean of 0, 25, 50, 100 mm
     sys = gcs.received("SYS_STATUS")[0]
     assert not sys.onboard_control_sensors_present & apm.MAV_SYS_STATUS_SENSOR_GPS
-    assert sys.onboard_control_sensors_health == sys.onboard_control_sensors_present
+    fence = apm.MAV_SYS_STATUS_GEOFENCE  # healthy, not present: ArduPilot's "no breach"
+    assert sys.onboard_control_sensors_health == sys.onboard_control_sensors_present | fence
+    assert not sys.onboard_control_sensors_present & fence
+    assert not sys.onboard_control_sensors_enabled & fence
     assert sys.voltage_battery == 12300 and sys.battery_remaining == 80
     batt = gcs.received("BATTERY_STATUS")[0]
     assert batt.voltages[0] == 12300 and batt.voltages[1] == 0xFFFF

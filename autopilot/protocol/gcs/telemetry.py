@@ -186,8 +186,13 @@ _LEAK_EXTENDED = mavlink.MAV_SYS_STATUS_SENSOR_LEAK
 
 def sensor_health(status: VehicleStatus) -> int:
     """SYS_STATUS health bits: IMU group from imu_healthy, pressure and depth control from
-    baro_healthy, outputs from the MCU link, prearm as all of these and no leak."""
-    health = int(mavlink.MAV_SYS_STATUS_SENSOR_BATTERY)
+    baro_healthy, outputs from the MCU link, prearm as all of these and no leak.
+
+    GEOFENCE is healthy (and neither present nor enabled): ArduPilot sets the health bit unless a
+    fence is breached, also with no fence (`GCS_MAVLINK::update_sensor_status_flags`,
+    `AC_Fence::sys_status_failed` is false when no fence is present), and MAVProxy's fence
+    module says "fence breach" when the bit is clear."""
+    health = int(mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_GEOFENCE)
     if status.imu_healthy:
         health |= _IMU_BITS
     if status.baro_healthy:
