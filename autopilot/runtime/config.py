@@ -85,7 +85,8 @@ class Config:
         mcu_timeout_s: wall-clock silence of the MCU link after which it counts as lost (s).
         log_max_mb: cap on the run folders under log_dir together, MB (None: no cap); the
             oldest runs are removed first, never the current one.
-        log_rate_kb_s: log download pace over MAVLink, per ground station, kB/s.
+        log_rate_kb_s: the most log download over MAVLink may take, per ground station, kB/s
+            (it slows down by itself when the ground station loses data).
     """
 
     serial: SerialSpec

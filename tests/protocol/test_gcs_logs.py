@@ -112,7 +112,20 @@ def test_resume_by_offset_and_queued_gap_requests() -> None:
     h.run_until(1.0)
     got = [(c.ofs, bytes(c.data[:c.count])) for c in gcs.received("LOG_DATA")]
     data = logs.files["20261212-070000"]
-    assert got == [(450, data[450:540]), (540, data[540:630]), (90, data[90:180])]
+    assert got == [(90, data[90:180]), (450, data[450:540]), (540, data[540:630])]  # lowest first
+
+
+def test_a_request_again_for_the_rest_sends_nothing_twice() -> None:
+    gcs = FakeGcs("a")
+    h, logs = _setup(gcs, config=LogTransferConfig(bytes_per_s=900.0))  # the least: 2 kB/s
+    _request(h, gcs, 0)
+    h.run_until(0.35)
+    after = max(c.ofs for c in gcs.received("LOG_DATA")) + CHUNK
+    _request(h, gcs, 0, after)  # MAVProxy after 0.7 s without data: "the rest from here"
+    h.run_until(3.0)
+    offsets = [c.ofs for c in gcs.received("LOG_DATA")]
+    assert offsets == sorted(set(offsets))  # each chunk once, in order
+    assert _assemble(gcs.received("LOG_DATA")) == logs.files["20261212-070000"]
 
 
 def test_past_the_end_and_a_log_that_does_not_exist() -> None:
@@ -180,16 +193,33 @@ def test_two_ground_stations_download_at_once_each_at_its_own_pace() -> None:
     first, second = FakeGcs("a"), FakeGcs("b", system_id=254)
     big = _data(90 * 400)
     h, logs = _setup(first, second, files={"a": big, "b": _data(90 * 400, 5)},
-                     config=LogTransferConfig(bytes_per_s=9000.0))
+                     config=LogTransferConfig(bytes_per_s=36_000.0))  # starts at 9000
     _request(h, first, 0)
     _request(h, second, 1)
     h.run_until(1.0)
     for gcs in (first, second):
         sent = len(gcs.received("LOG_DATA"))
-        assert 95 <= sent <= 100 + 9000 * 0.05 / CHUNK + 1  # 100 chunks/s, plus a burst
+        assert 95 <= sent <= 100 + 9000 * 0.02 / CHUNK + 1  # 100 chunks/s, plus a burst
     h.run_until(5.0)
     assert _assemble(first.received("LOG_DATA")[:-1]) == logs.files["a"]
     assert _assemble(second.received("LOG_DATA")[:-1]) == logs.files["b"]
+
+
+def test_a_client_that_loses_data_is_sent_less() -> None:
+    gcs = FakeGcs("a")
+    h, _ = _setup(gcs, files={"a": _data(90 * 2000)},
+                  config=LogTransferConfig(bytes_per_s=36_000.0))  # starts at 9000 bytes/s
+    _request(h, gcs, 0)
+    h.run_until(1.0)
+    fast = len(gcs.received("LOG_DATA"))
+    _request(h, gcs, 0, 90, 90)  # a gap: lost on the way
+    _request(h, gcs, 0, 270, 90)  # another gap seen at the same time: the same loss
+    h.run_until(1.6)
+    _request(h, gcs, 0, 180, 90)  # a loss later on
+    gcs.clear()
+    h.run_until(2.6)
+    assert len(gcs.received("LOG_DATA")) <= fast / 4 + 3  # halved twice, not three times
+    assert len(gcs.received("LOG_DATA")) >= fast / 4 - 3
 
 
 def test_request_end_and_a_closed_channel_stop_the_transfer() -> None:

@@ -12,11 +12,17 @@ directory); this service only reads what it hands over, so it stays sans-IO.
   LOG_DATA of 90 bytes (the last one shorter). A request that reaches the end of the log ends
   with a short LOG_DATA, or with one of count 0 at the end when the size is a multiple of 90 (a
   count below 90 is how MAVProxy and QGroundControl see the end). Requests from one partner
-  for the same log queue up (MAVProxy asks for every gap it saw at once); one for another log
-  starts a new transfer. An offset at or past the end is answered with count 0; an id that
-  does not exist (never did, or erased) with count 0 and a STATUSTEXT. Each partner has its own
-  transfer and its own rate (`LogTransferConfig`); the frames per poll are shared round-robin,
-  so two ground stations downloading at once both progress and the tick is never starved.
+  for the same log are merged into one set of byte ranges, sent lowest first (MAVProxy asks for
+  every gap it saw at once, and again for the rest when data is late: nothing is sent twice);
+  one for another log starts a new transfer. An offset at or past the end is answered with
+  count 0; an id that does not exist (never did, or erased) with count 0 and a STATUSTEXT.
+  Each partner has its own transfer and its own pace, at most `LogTransferConfig.bytes_per_s`:
+  a request for bytes already sent (a client filling a gap, or asking again after a silence)
+  means some were lost on the way (a slow client's socket buffer, a radio), and halves the
+  pace; a download starts at a quarter of the most, and every RATE_STEP_BYTES sent without
+  such a request raise the pace by a quarter. The frames
+  per poll are shared round-robin, so two ground stations downloading at once both progress
+  and the tick is never starved.
 - LOG_ERASE: refused with a STATUSTEXT while armed (ArduPilot refuses too); otherwise every
   transfer stops and `LogEraseRequested` goes to the runtime, which keeps the current run.
 - LOG_REQUEST_END: the partner's transfer stops.
@@ -24,7 +30,7 @@ directory); this service only reads what it hands over, so it stays sans-IO.
 
 from __future__ import annotations
 
-from collections import deque
+import math
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -39,7 +45,12 @@ CHUNK = 90  # LOG_DATA.data
 ALL = 0xFFFFFFFF
 MAX_QUEUED_RANGES = 64
 ENTRIES_PER_POLL = 8
-BURST_S = 0.05  # a partner's budget holds at most this much of its rate, s
+BURST_S = 0.02  # a partner's budget holds at most this much of its rate, s
+MIN_RATE = 2_000.0  # bytes/s: the pace never drops below this
+RATE_STEP_BYTES = 32 * 1024  # sent without a sign of loss, the pace goes up by RATE_INCREASE
+RATE_INCREASE = 1.25
+START_FRACTION = 0.25  # a download starts at this fraction of the configured pace
+LOSS_EVENT_S = 0.5  # requests for sent bytes within this of a slow-down are the same loss, s
 
 
 class LogGone(Exception):
@@ -95,7 +106,7 @@ class LogTransferConfig:
     """Pacing of the log protocol.
 
     Attributes:
-        bytes_per_s: LOG_DATA payload per partner, bytes/s.
+        bytes_per_s: the most LOG_DATA payload per partner, bytes/s.
         period_s: how often a transfer in progress is polled, s.
         frames_per_poll: LOG_DATA and LOG_ENTRY frames per poll, all partners together.
     """
@@ -117,9 +128,13 @@ class _Download:
     log_id: int
     key: str
     size: int
-    ranges: deque[tuple[int, int]] = field(default_factory=deque)  # [ofs, end)
+    ranges: list[tuple[int, int]] = field(default_factory=list)  # [ofs, end), sorted, disjoint
     budget: float = 0.0
     last_s: float = 0.0
+    rate: float = 0.0  # bytes/s now (adapts between MIN_RATE and the configured rate)
+    sent_to: int = 0  # end of the highest chunk sent
+    clean_bytes: int = 0  # sent since the last sign of loss
+    slowed_s: float = -math.inf  # when the pace was last halved
 
 
 class LogService:
@@ -173,15 +188,20 @@ class LogService:
         info = entries[log_id]
         download = self._downloads.get(partner)
         if download is None or download.key != info.key:
-            download = _Download(log_id, info.key, info.size_bytes, last_s=now)
+            download = _Download(log_id, info.key, info.size_bytes, last_s=now,
+                                 rate=max(MIN_RATE, self._config.bytes_per_s * START_FRACTION))
             self._downloads[partner] = download
+        elif offset < download.sent_to and now - download.slowed_s >= LOSS_EVENT_S:
+            # Asked again for what was sent: some of it was lost. The requests for each gap
+            # a client saw come together, and count as one loss.
+            download.rate = max(MIN_RATE, download.rate / 2)
+            download.clean_bytes = 0
+            download.slowed_s = now
         download.size = max(download.size, info.size_bytes)
         if offset >= download.size:
             self._end_of_log(partner, log_id, offset)
             return
-        wanted = (offset, min(download.size, offset + count))
-        if wanted not in download.ranges and len(download.ranges) < MAX_QUEUED_RANGES:
-            download.ranges.append(wanted)
+        download.ranges = _union(download.ranges, (offset, min(download.size, offset + count)))
         self.poll(now)
 
     def on_erase(self, partner: Partner) -> None:
@@ -232,7 +252,7 @@ class LogService:
             download = self._downloads[partner]
             elapsed = max(0.0, now - download.last_s)
             download.last_s = now
-            download.budget = min(download.budget + elapsed * self._config.bytes_per_s, burst)
+            download.budget = min(download.budget + elapsed * download.rate, burst)
         while frames > 0 and active:
             for partner in list(active):
                 if frames <= 0:
@@ -279,11 +299,16 @@ class LogService:
         if data is None:
             return False
         download.budget -= max(len(data), 1)
+        download.sent_to = max(download.sent_to, offset + len(data))
+        download.clean_bytes += len(data)
+        if download.clean_bytes >= RATE_STEP_BYTES:
+            download.clean_bytes = 0
+            download.rate = min(self._config.bytes_per_s, download.rate * RATE_INCREASE)
         self._outbox.reply(partner, mavlink.MAVLink_log_data_message(
             download.log_id, offset, len(data), data.ljust(CHUNK, b"\0")))
         short = len(data) < length
         if short or offset + len(data) >= end:
-            download.ranges.popleft()
+            download.ranges.pop(0)
             if end >= download.size and not short and len(data) == CHUNK:
                 self._end_of_log(partner, download.log_id, end)
         else:
@@ -293,5 +318,18 @@ class LogService:
         return True
 
     def _end_of_log(self, partner: Partner, log_id: int, offset: int) -> None:
+        """LOG_DATA of count 0: nothing at `offset` (the end of the log, or no such log)."""
         self._outbox.reply(partner, mavlink.MAVLink_log_data_message(
             log_id, offset, 0, bytes(CHUNK)))
+
+
+def _union(ranges: list[tuple[int, int]], new: tuple[int, int]) -> list[tuple[int, int]]:
+    """`ranges` (sorted, disjoint) with `new` merged in; at most MAX_QUEUED_RANGES, the ones
+    beyond dropped (the client asks again for what it still misses)."""
+    merged: list[tuple[int, int]] = []
+    for start, end in sorted([*ranges, new]):
+        if merged and start <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], end))
+        else:
+            merged.append((start, end))
+    return merged[:MAX_QUEUED_RANGES]
