@@ -30,6 +30,8 @@ class VehicleState:
     custom_mode: int = 19
     refuse_arm: str = ""
     send_param_error: bool = True  # False: refuse a PARAM_SET only by echoing the old value
+    logs: list[bytes] = field(default_factory=list)  # served by the log protocol, id = index
+    lose_chunks: set[int] = field(default_factory=set)  # LOG_DATA at these offsets/90, once
 
 
 class FakeVehicle:
@@ -133,11 +135,37 @@ class FakeVehicle:
             self._param_set(msg, src)
         elif kind == "COMMAND_LONG":
             self._command(msg, src)
+        elif kind == "LOG_REQUEST_LIST":
+            for k, log in enumerate(st.logs):
+                self._send(self.mav.log_entry_encode(k, len(st.logs), len(st.logs) - 1,
+                                                     1_797_000_000 + k, len(log)))
+            if not st.logs:
+                self._send(self.mav.log_entry_encode(0, 0, 0, 0, 0))
+        elif kind == "LOG_REQUEST_DATA":
+            self._log_data(msg.id, msg.ofs, msg.count)
         elif kind == "SET_POSITION_TARGET_GLOBAL_INT" and st.custom_mode in (2, 4):
             self._send(self.mav.position_target_global_int_encode(
                 0, msg.coordinate_frame, msg.type_mask, 0, 0, msg.alt, 0, 0, 0, 0, 0, 0, 0, 0))
         elif kind == "SET_ATTITUDE_TARGET" and st.custom_mode in (2, 4):
             self._send(self.mav.attitude_target_encode(0, msg.type_mask, msg.q, 0, 0, 0, 0))
+
+    def _log_data(self, log_id: int, offset: int, count: int) -> None:
+        st = self.state
+        if log_id >= len(st.logs):
+            self._send(self.mav.log_data_encode(log_id, offset, 0, [0] * 90))
+            return
+        log = st.logs[log_id]
+        end = min(len(log), offset + count)
+        while True:
+            chunk = log[offset:min(end, offset + 90)]
+            if offset // 90 in st.lose_chunks:
+                st.lose_chunks.discard(offset // 90)
+            else:
+                self._send(self.mav.log_data_encode(log_id, offset, len(chunk),
+                                                    list(chunk.ljust(90, b"\0"))))
+            offset += len(chunk)
+            if len(chunk) < 90 or offset >= end:
+                break
 
     def _param_set(self, msg: mavlink.MAVLink_message, src: tuple[int, int]) -> None:
         st, name = self.state, msg.param_id

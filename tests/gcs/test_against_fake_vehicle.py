@@ -142,3 +142,27 @@ def test_monitor_once_prints_one_frame(capsys: pytest.CaptureFixture[str]) -> No
     assert frame[0].startswith(f"ReefGlider  {vehicle.url}  heartbeat")
     assert frame[1].startswith("mode   MANUAL     disarmed  (STANDBY)")
     assert frame[5] == "yaw      17.2 deg"  # 0.3 rad from the fake's ATTITUDE
+
+
+def test_log_list_and_a_download_that_recovers_lost_chunks(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    logs = [bytes(range(256)) * 40, bytes(900)]  # 10240 bytes; 900 = 10 full chunks
+    with FakeVehicle() as vehicle:
+        vehicle.state.logs = list(logs)
+        assert main(["log", "list", "--connect", vehicle.url, *LINK]) == 0
+        listed = capsys.readouterr().out
+        assert "2 logs on the vehicle" in listed
+        assert "   1      0.001 MB  2026-12-11 14:40:01 UTC" in listed
+        vehicle.state.lose_chunks = {3, 4, 50}
+        out = tmp_path / "dive.bin"
+        assert main(["log", "download", "0", "-o", str(out), "--connect", vehicle.url,
+                     *LINK]) == 0
+        assert out.read_bytes() == logs[0]
+        assert f"wrote log 0 to {out} (10240 bytes" in capsys.readouterr().out
+        # A full last chunk and then silence (as ArduPilot does): asking for the rest gets
+        # the LOG_DATA of count 0 that ends it.
+        assert main(["log", "download", "1", "-o", str(out), "--connect", vehicle.url,
+                     *LINK]) == 0
+        assert out.read_bytes() == logs[1]
+        assert main(["log", "download", "5", "--connect", vehicle.url, *LINK]) == 1
+    assert "no log 5 on the vehicle (2 logs: ids 0 to 1)" in capsys.readouterr().err
