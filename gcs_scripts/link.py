@@ -118,7 +118,7 @@ class Link:
 
     def receive(
         self,
-        types: Sequence[str],
+        types: Sequence[str] | None,
         until: float,
         accept: Callable[[Message], bool] = lambda _msg: True,
         resend: Callable[[], None] | None = None,
@@ -127,13 +127,13 @@ class Link:
         """The next message of one of `types` that `accept` takes, or None at `until`.
 
         Args:
-            types: MAVLink message names to wait for.
+            types: MAVLink message names to wait for; None for any message from the vehicle.
             until: monotonic deadline, s.
             accept: further test on a message of the right type.
             resend: called every `resend_every_s` while waiting (a request that may be lost).
             resend_every_s: resend period, s.
         """
-        wanted = set(types) | {"HEARTBEAT", "STATUSTEXT"}
+        wanted = None if types is None else list(set(types) | {"HEARTBEAT", "STATUSTEXT"})
         next_resend = time.monotonic() + resend_every_s
         while True:
             self._keepalive()
@@ -144,8 +144,7 @@ class Link:
                 resend()
                 next_resend = now + resend_every_s
             wait_s = min(until, next_resend if resend else until, self._next_heartbeat) - now
-            msg = self._conn.recv_match(type=list(wanted), blocking=True,
-                                        timeout=max(wait_s, 0.01))
+            msg = self._conn.recv_match(type=wanted, blocking=True, timeout=max(wait_s, 0.01))
             if msg is None:
                 continue
             if not self._from_vehicle(msg):
@@ -155,7 +154,7 @@ class Link:
                 self.last_heartbeat = msg
             elif kind == "STATUSTEXT":
                 self.statustexts.append((int(msg.severity), str(msg.text)))
-            if kind in types and accept(msg):
+            if (types is None or kind in types) and accept(msg):
                 return msg
 
     def _from_vehicle(self, msg: Message) -> bool:

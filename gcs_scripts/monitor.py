@@ -2,7 +2,9 @@
 
 `Screen` folds the vehicle's messages into what the view shows (no I/O, so tests feed it
 messages); `render` makes the lines. Link quality is counted from the MAVLink sequence numbers
-of the vehicle's messages: a gap of n is n lost packets.
+of every message the vehicle sends (not only the ones shown: a sender numbers all its messages
+in one sequence, so counting only some would take the others for lost ones): a gap of n is n
+lost packets.
 """
 
 from __future__ import annotations
@@ -24,11 +26,6 @@ STATUS_LINES = 3
 WARNING_SEVERITY = mavlink.MAV_SEVERITY_WARNING
 UINT16_UNKNOWN = 0xFFFF
 CLEAR = "\x1b[H\x1b[2J"
-TYPES = [
-    "HEARTBEAT", "SYS_STATUS", "BATTERY_STATUS", "ATTITUDE", "ATTITUDE_TARGET",
-    "GLOBAL_POSITION_INT", "POSITION_TARGET_GLOBAL_INT", "SERVO_OUTPUT_RAW", "MISSION_CURRENT",
-    "STATUSTEXT",
-]
 
 
 @dataclass
@@ -174,14 +171,14 @@ def run_monitor(args: argparse.Namespace) -> int:
         screen.update(link.last_heartbeat, time.monotonic())
         if args.once:
             until = time.monotonic() + min(ONCE_WINDOW_S, args.timeout)
-            while (msg := link.receive(TYPES, until)) is not None:
+            while (msg := link.receive(None, until)) is not None:
                 screen.update(msg, time.monotonic())
             print("\n".join(render(screen, args.connect, time.monotonic())))
             return 0
         try:
             while True:
                 until = time.monotonic() + REFRESH_S
-                while (msg := link.receive(TYPES, until)) is not None:
+                while (msg := link.receive(None, until)) is not None:
                     screen.update(msg, time.monotonic())
                 sys.stdout.write(CLEAR + "\n".join(render(screen, args.connect,
                                                           time.monotonic())) + "\n")

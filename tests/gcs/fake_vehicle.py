@@ -72,6 +72,7 @@ class FakeVehicle:
         self._send(self.mav.heartbeat_encode(mavlink.MAV_TYPE_SUBMARINE,
                                              mavlink.MAV_AUTOPILOT_GENERIC, base,
                                              self.state.custom_mode, mavlink.MAV_STATE_STANDBY))
+        self._send(self.mav.vfr_hud_encode(0.0, 0.0, 17, 0, -0.4, 0.0))  # not shown by monitor
         self._send(self.mav.attitude_encode(0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0))
 
     def _run(self) -> None:

@@ -142,6 +142,8 @@ def test_monitor_once_prints_one_frame(capsys: pytest.CaptureFixture[str]) -> No
     assert frame[0].startswith(f"ReefGlider  {vehicle.url}  heartbeat")
     assert frame[1].startswith("mode   MANUAL     disarmed  (STANDBY)")
     assert frame[5] == "yaw      17.2 deg"  # 0.3 rad from the fake's ATTITUDE
+    # Every packet counts, also the VFR_HUD the view does not show: none looks lost.
+    assert frame[10].startswith("link   ") and frame[10].endswith(" 0 lost (0.0 %)")
 
 
 def test_log_list_and_a_download_that_recovers_lost_chunks(
