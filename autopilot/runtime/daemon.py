@@ -17,8 +17,9 @@ this module only moves bytes and time between them and the OS:
 - Tasks in the one TaskGroup: the serial link (reconnecting), the PM reporter, the persister,
   the log flusher. Timers and transports are callbacks owned by this object.
 
-Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the pistons are told
-to HOLD, as the answer to the next sensor frame (the MCU accepts only a command for a tick it
+Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the core is asked
+to HOLD (`Autopilot.request_hold`), so the answer to the next sensor frame tells the pistons to
+HOLD and the tick log records that command (the MCU accepts only a command for a tick it
 has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
 and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
 closed; then the persister and the log flusher finish their last writes and the files close.
@@ -44,18 +45,22 @@ import functools
 import gc
 import json
 import logging
+import logging.handlers
 import signal
 import subprocess
 from collections.abc import Hashable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
+
+from pymavlink.dialects.v20 import ardupilotmega
 
 from autopilot.core.autopilot import Autopilot, TickRecord
 from autopilot.core.mission_items import MissionLimits, check_mission
 from autopilot.core.params import ParamStore, default_param_specs
 from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
+from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
     LogEraseRequested,
     RebootRequested,
@@ -66,6 +71,7 @@ from autopilot.protocol.gcs.events import (
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs.log_service import LogTransferConfig
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
+from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
     LinkLost,
@@ -102,6 +108,10 @@ from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
 
+DAEMON_LOG_MAX_BYTES = 4 * 1024 * 1024
+DAEMON_LOG_BACKUPS = 4
+"""`daemon.log` is rotated by size (daemon.log.1 ... .4): at most 20 MB of text per boot, however
+long it runs and whatever repeats in it."""
 HOLD_WAIT_S = 0.5  # how long shutdown waits for a frame to answer with HOLD (the MCU's watchdog)
 
 
@@ -182,10 +192,12 @@ class Daemon:
         self.outcome = Outcome.STOP
 
         self.autopilot = autopilot
-        self._persister = Persister(store, autopilot.params, autopilot)
+        self._persister = Persister(store, autopilot.params, autopilot,
+                                    notify=autopilot.notify)
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
+        self._open_failures_at_loss = 0
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
@@ -276,6 +288,7 @@ class Daemon:
 
     async def _hold_pistons(self) -> None:
         """Answer the next sensor frame with HOLD (see the module docstring)."""
+        self.autopilot.request_hold()
         self._hold_requested = True
         try:
             await asyncio.wait_for(self._hold_sent.wait(), HOLD_WAIT_S)
@@ -297,8 +310,21 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
+        """The serial device went away (USB unplugged: it is reopened by path as soon as it is
+        back) or came back; both are logged and told to the operator."""
+        device = self._config.serial.device
         if not connected:
-            logger.warning("MCU serial link down; the link watchdog will report the silence")
+            if self._stop.is_set():
+                return
+            self._open_failures_at_loss = self._serial.open_failures
+            logger.warning("MCU serial %s lost; reopening it when it returns (the link "
+                           "watchdog reports the silence meanwhile)", device)
+            self.autopilot.notify(StatusText(Severity.WARNING, "MCU serial lost, reconnecting"))
+        elif self._serial.opens > 1:
+            logger.warning("MCU serial %s back after %d failed opens (open number %d)", device,
+                           self._serial.open_failures - self._open_failures_at_loss,
+                           self._serial.opens)
+            self.autopilot.notify(StatusText(Severity.NOTICE, "MCU serial reconnected"))
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -308,7 +334,6 @@ class Daemon:
                     result = self.autopilot.tick(event.frame)
                     command = result.command
                     if self._hold_requested and not self._hold_sent.is_set():
-                        command = replace(self.autopilot.hold_command(), tick=command.tick)
                         logger.info("pistons told to HOLD at %s mm",
                                     ", ".join(f"{mm:.1f}" for mm in command.target_mm))
                         self._hold_sent.set()
@@ -323,6 +348,9 @@ class Daemon:
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
+                    else:
+                        logger.warning("MCU restarted: tick %d after %d", event.got,
+                                       event.expected - 1)
                 elif isinstance(event, LinkRestored):
                     logger.info("MCU link restored")
                     self.autopilot.mcu_link_restored()
@@ -473,7 +501,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
-    handler = logging.FileHandler(run_dir / DAEMON_LOG_NAME)
+    handler = logging.handlers.RotatingFileHandler(
+        run_dir / DAEMON_LOG_NAME, maxBytes=DAEMON_LOG_MAX_BYTES, backupCount=DAEMON_LOG_BACKUPS)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(handler)
     try:
@@ -503,7 +532,11 @@ async def run(config: Config) -> int:
 
     Returns:
         The process exit status: 0 after a clean stop, 1 after a failure of the control path.
+
+    Raises:
+        LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
+    require_crc_check(ardupilotmega, reefglider_mcu)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)

@@ -20,7 +20,6 @@ from pymavlink.dialects.v20 import all as mavall
 
 from autopilot.core.state import (
     Decision,
-    ImuCalibration,
     MissionItem,
     Mode,
     StatusText,
@@ -28,6 +27,7 @@ from autopilot.core.state import (
     VehicleStatus,
 )
 from autopilot.errors import ParamError
+from autopilot.link_contract import ImuCalibration
 from autopilot.protocol.gcs.log_service import LogFiles, LogTransferConfig
 from autopilot.protocol.gcs.wire_extras import ExtraMessage
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
@@ -204,14 +204,14 @@ class FakeVehicle:
         self.calls.append(("pause_mission", ()))
         if self.current.mode is not Mode.AUTO:
             return Decision(False, "no mission running")
-        self.current = replace(self.current, mode=Mode.ALT_HOLD)
+        self.current = replace(self.current, mode=Mode.ALT_HOLD, mission_paused=True)
         return Decision(True)
 
     def resume_mission(self) -> Decision:
         self.calls.append(("resume_mission", ()))
         if self.current.mode is not Mode.ALT_HOLD:
             return Decision(False, "no paused mission")
-        self.current = replace(self.current, mode=Mode.AUTO)
+        self.current = replace(self.current, mode=Mode.AUTO, mission_paused=False)
         return Decision(True)
 
     def mission_version(self) -> int:
