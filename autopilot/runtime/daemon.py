@@ -68,12 +68,14 @@ from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
+    LogEraseRequested,
     RebootRequested,
     ShutdownRequested,
     StorageWriteRequested,
     SystemTimeReceived,
 )
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
+from autopilot.protocol.gcs.log_service import LogTransferConfig
 from autopilot.protocol.gcs.signing import (
     SigningEvent,
     SigningKeyChanged,
@@ -90,6 +92,7 @@ from autopilot.protocol.mcu_link import (
     SensorFrameReceived,
     TickGap,
 )
+from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
 from autopilot.runtime.config import Config
 from autopilot.runtime.gcs_transport import (
@@ -100,17 +103,18 @@ from autopilot.runtime.gcs_transport import (
     open_or_explain,
 )
 from autopilot.runtime.logs import (
+    BINLOG_NAME,
     DAEMON_LOG_NAME,
     PM_NAME,
-    TICKLOG_NAME,
     TLOG_NAME,
+    BinLog,
     BufferedLog,
     LogFlusher,
-    TickLog,
     Tlog,
     make_run_dir,
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
+from autopilot.runtime.run_logs import RunLogs
 from autopilot.runtime.serial_port import SerialLink
 from autopilot.runtime.signing_files import read_key, read_timestamp, write_key, write_timestamp
 from autopilot.runtime.storage import DataStore, Persister
@@ -219,9 +223,17 @@ class Daemon:
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
+        self.binlog = BinLog(run_dir / BINLOG_NAME,
+                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
+                             dataflash.Build(identity.sw_version, identity.git_hash))
+        max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
+        self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
+                                max_bytes, self._tell_operator)
         self.endpoint = GcsEndpoint(
             self.autopilot, identity, clock.now(), signing_key=signing_key,
-            signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s))
+            signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s),
+            log_files=self.run_logs,
+            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3))
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
@@ -229,10 +241,10 @@ class Daemon:
         self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
-        self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
+        self._params_version = autopilot.params.version()
         self.tlog = Tlog(run_dir / TLOG_NAME, clock.unix_offset_s)
         self._pm_log = BufferedLog(run_dir / PM_NAME)
-        self._flusher = LogFlusher([self.ticklog, self.tlog, self._pm_log])
+        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log], self._tell_operator)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -259,7 +271,8 @@ class Daemon:
 
     async def run(self) -> Outcome:
         """Run until a stop; returns how the boot ended."""
-        self.ticklog.open()
+        self.binlog.open_with(self.autopilot.params.values(), self._param_default)
+        await self.run_logs.scan()
         self.tlog.open()
         self._pm_log.open()
         try:
@@ -273,6 +286,7 @@ class Daemon:
                 pm_task = group.create_task(self._report_perf())
                 group.create_task(self._persister.run())
                 group.create_task(self._flusher.run())
+                group.create_task(self.run_logs.run())
                 await self._stop.wait()
                 if self.outcome is not Outcome.FAILED:
                     await self._hold_pistons()
@@ -286,11 +300,12 @@ class Daemon:
                         self.endpoint.signing_timestamp(self._clock.now()))
                 self._persister.stop()
                 self._flusher.stop()
+                self.run_logs.stop()
         finally:
             self._close_gcs()
             self._cancel_timers()
             self._flusher.stop()
-            for log in (self.ticklog, self.tlog, self._pm_log):
+            for log in (self.binlog, self.tlog, self._pm_log):
                 log.close()
         logger.info("boot ended: %s", self.outcome.name)
         return self.outcome
@@ -349,7 +364,11 @@ class Daemon:
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
-                    self.ticklog.append_row(result.record.row())
+                    self.binlog.append_row(result.record.row())
+                    if self.autopilot.params.version() != self._params_version:
+                        self._params_version = self.autopilot.params.version()
+                        self.binlog.append_params(self.autopilot.params.values(),
+                                                  self._param_default)
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
@@ -364,6 +383,14 @@ class Daemon:
             logger.exception("the control path failed; stopping without HOLD "
                              "(the MCU watchdog surfaces the vehicle)")
             self.request_stop(Outcome.FAILED)
+
+    def _tell_operator(self, text: str, problem: bool) -> None:
+        """A STATUSTEXT from the runtime (logs): ERROR for a problem, INFO otherwise."""
+        self.autopilot.notify(StatusText(Severity.ERROR if problem else Severity.INFO, text))
+        self._pump_gcs()
+
+    def _param_default(self, name: str) -> float:
+        return self.autopilot.params.spec(name).default
 
     def _arm_mcu_timer(self) -> None:
         deadline = self._mcu.next_deadline()
@@ -425,6 +452,8 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        for text in self.endpoint.texts_sent():
+            self.binlog.append_text(text.text)
         self._gcs_faults.poll(self._clock.now())
         for report in self.endpoint.fault_reports() + self._gcs_faults.drain():
             self.gcs_errors += report.count
@@ -439,6 +468,9 @@ class Daemon:
             elif isinstance(event, StorageWriteRequested):
                 done = functools.partial(self._storage_written, event.token)
                 self._persister.request_write(event.params, event.mission, done)
+            elif isinstance(event, LogEraseRequested):
+                logger.info("log erase requested by a ground station")
+                self.run_logs.request_erase()
             elif isinstance(event, SystemTimeReceived):
                 logger.debug("ground station time %d us", event.unix_time_us)
             else:

@@ -10,19 +10,20 @@
   2 cm/s, a hold), paused at 17 s and resumed at 18.5 s, ending in ALT_HOLD (MIS_END_ACTION 0);
 - 32 s STABILIZE with pilot sticks, 35 s MANUAL, 37 s SURFACE, 39 s disarmed.
 
-It returns three files byte for byte as they are written for a real run: the tick log (the
-daemon's `TickLog`, `ticks.rgl`), the truth CSV (the SITL runner's `TruthWriter`) and one line per
-operator message and item reached. The copies under `tests/golden/data/` are regenerated only on
-purpose, by `scripts/regen_golden.py`.
+It returns three files byte for byte: the tick records at full precision (the float64 format of
+the daemon's former `ticks.rgl`: a JSON header line, then len(columns) little-endian float64 per
+tick; the daemon's log.bin holds float32), the truth CSV (the SITL runner's `TruthWriter`) and
+one line per operator message and item reached. The copies under `tests/golden/data/` are
+regenerated only on purpose, by `scripts/regen_golden.py`.
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+import json
 import math
 import struct
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,11 +31,11 @@ from pathlib import Path
 from autopilot.core.autopilot import Autopilot, TickRecord
 from autopilot.core.mission_items import MissionCommand
 from autopilot.core.state import Decision, MissionItem, Mode
-from autopilot.runtime.logs import TickLog
 from sitl.truth import TruthWriter
 from tests.closed_loop.harness import TICK_S, Loop
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
+TICKS_MAGIC = b"REEFGLIDER-TICKLOG 1 "
 FILE_NAMES = ("ticks.rgl", "truth.csv", "messages.txt")
 SEED = 3
 DURATION_S = 40.0
@@ -125,26 +126,24 @@ def golden_run() -> GoldenFiles:
     truth = io.StringIO()
     truth_writer = TruthWriter(truth)
     messages: list[str] = []
-    with tempfile.TemporaryDirectory() as folder:
-        ticklog = TickLog(Path(folder) / FILE_NAMES[0], TickRecord.columns())
-        ticklog.open()
-        for tick in range(round(DURATION_S / TICK_S)):
-            action = actions.get(tick)
-            if action is not None:
-                action(loop.autopilot)
-            result = loop.autopilot.tick(loop.mcu.sensor_frame())
-            loop.mcu.apply(result.command.target_mm, result.command.flags)
-            loop.mcu.advance()
-            ticklog.append_row(result.record.row())
-            truth_writer.write(loop.mcu.state)
-            t_s = result.record.t_s
-            messages.extend(f"{t_s:.2f} severity {int(m.severity)}: {m.text}\n"
-                            for m in loop.autopilot.drain_messages())
-            messages.extend(f"{t_s:.2f} item reached: {seq}\n"
-                            for seq in loop.autopilot.drain_items_reached())
-        ticklog.close()
-        ticks = ticklog.path.read_bytes()
-    return GoldenFiles(ticks, truth.getvalue().encode(), "".join(messages).encode())
+    columns = TickRecord.columns()
+    row_format = struct.Struct(f"<{len(columns)}d")
+    ticks = [TICKS_MAGIC + json.dumps({"columns": list(columns)}).encode() + b"\n"]
+    for tick in range(round(DURATION_S / TICK_S)):
+        action = actions.get(tick)
+        if action is not None:
+            action(loop.autopilot)
+        result = loop.autopilot.tick(loop.mcu.sensor_frame())
+        loop.mcu.apply(result.command.target_mm, result.command.flags)
+        loop.mcu.advance()
+        ticks.append(row_format.pack(*result.record.row()))
+        truth_writer.write(loop.mcu.state)
+        t_s = result.record.t_s
+        messages.extend(f"{t_s:.2f} severity {int(m.severity)}: {m.text}\n"
+                        for m in loop.autopilot.drain_messages())
+        messages.extend(f"{t_s:.2f} item reached: {seq}\n"
+                        for seq in loop.autopilot.drain_items_reached())
+    return GoldenFiles(b"".join(ticks), truth.getvalue().encode(), "".join(messages).encode())
 
 
 def golden_path(name: str) -> Path:
