@@ -3,7 +3,8 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: sim test lint typecheck pytest bench clean
+.PHONY: sim test lint typecheck pytest firmware firmware-test bench clean
+FIRMWARE_BUILD := build/firmware
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +30,18 @@ typecheck: $(VENV)/.installed-test
 pytest: $(VENV)/.installed-test
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
-test: lint typecheck pytest
+# The firmware's host build (core, host firmware for `reefglider-sitl --mcu firmware`, unit
+# tests) with the cmake of the test extra; then the Cortex-M7 cross-compile where
+# arm-none-eabi-g++ is installed (skipped, and said so, where it is not).
+firmware: $(VENV)/.installed-test
+	$(BIN)/cmake -S firmware -B $(FIRMWARE_BUILD) -DPython3_EXECUTABLE=$(abspath $(BIN)/python) > /dev/null
+	$(BIN)/cmake --build $(FIRMWARE_BUILD) -j2
+
+firmware-test: firmware
+	$(FIRMWARE_BUILD)/firmware_tests
+	firmware/tools/cross_size.sh $(FIRMWARE_BUILD)/cortex-m7 $(FIRMWARE_BUILD)/generated/mavlink
+
+test: lint typecheck firmware-test pytest
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .pytest_cache .ruff_cache
