@@ -16,12 +16,14 @@ from autopilot.errors import VehicleFileError
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl.faults import LinkFaults
+from sitl.firmware_mcu import FirmwareError
 from sitl.headless import GcsActions
 from sitl.runner import (
     DEFAULT_DATA_DIR,
     DEFAULT_GCS_URL,
     DEFAULT_LOG_DIR,
     DaemonChoice,
+    McuChoice,
     RunnerConfig,
     run,
 )
@@ -34,6 +36,8 @@ EPILOG = """examples:
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
+  reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
+                                                    the real firmware core as the MCU
 """
 
 
@@ -142,6 +146,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="starting depth in m (default: floating at the surface)")
     run.add_argument("--truth", type=Path, metavar="FILE",
                      help="write the ground truth, one CSV row per 20 ms tick")
+    run.add_argument("--mcu", type=McuChoice, choices=list(McuChoice), default=McuChoice.EMULATOR,
+                     metavar="emulator|firmware",
+                     help="the microcontroller: the Python emulator (default), or the real "
+                          "firmware core built for Linux (firmware/, built on first use)")
     who = parser.add_mutually_exclusive_group()
     who.add_argument("--no-autopilot", action="store_true",
                      help="start no daemon: print the pty path and wait for one started by hand")
@@ -198,7 +206,8 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
-        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions)
+        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
+        mcu=args.mcu)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -212,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     try:
         return asyncio.run(run(config, lambda line: print(line, flush=True)))
-    except (VehicleFileError, OSError) as exc:
+    except (VehicleFileError, OSError, FirmwareError) as exc:
         print(f"reefglider-sitl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -28,8 +28,12 @@ flushes a port's input when it opens it, so a frame sent at that instant can be 
 frame is repeated every FIRST_FRAME_REPEAT_S until the first command arrives.
 
 Stopping: at `--duration` (vehicle time), at the end of a `--mission`, on SIGINT or SIGTERM, when
-the daemon exits by itself (cleanly with status 0, otherwise a failure), or when a ground-station
-request is refused. The record (truth file, figures) ends there; the daemon is sent SIGTERM and
+the daemon exits by itself with status 0 (a ground station asked it to), or when a ground-station
+request is refused. A daemon that dies after the run has started does not stop it: the plant and
+the MCU run on (lockstep no longer waits) to the end of `--duration`, so the truth file shows the
+MCU's watchdog surfacing the vehicle; the death is reported and the run fails. `--mcu firmware`
+puts the real firmware core (sitl.firmware_mcu) in the emulator's place. The record (truth file,
+figures) ends there; the daemon is sent SIGTERM and
 awaited while the MCU goes on ticking, since it answers a last frame with HOLD; files are
 closed; the exit status is 0 unless something failed.
 """
@@ -52,15 +56,16 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.core.state import Mode
-from autopilot.model.vehicle import load_vehicle
+from autopilot.model.vehicle import VehicleModel, load_vehicle
 from sitl.faults import FaultyLine, LinkFaults
+from sitl.firmware_mcu import FirmwareMcu, find_or_build_binary
 from sitl.gcs_client import GcsClient
 from sitl.headless import ActionRefused, Gate, GcsActions, fly, follow_mission
 from sitl.mcu_emulator import McuEmulator
 from sitl.plant import PlantConfig
 from sitl.pty_link import PtyLink
 from sitl.simulated_mcu import SimulatedMcu
-from sitl.simulation import Four, Simulation
+from sitl.simulation import Four, McuEnd, Simulation
 from sitl.truth import TruthWriter
 
 TICK_S = SimulatedMcu.TICK_S
@@ -95,6 +100,13 @@ class DaemonChoice(enum.Enum):
     OPEN_LOOP = enum.auto()  # --open-loop: no daemon and no pty; fixed piston targets
 
 
+class McuChoice(enum.Enum):
+    """What plays the microcontroller (`--mcu`)."""
+
+    EMULATOR = "emulator"  # sitl.mcu_emulator, in this process
+    FIRMWARE = "firmware"  # the firmware core built for Linux (sitl.firmware_mcu)
+
+
 class StopReason(enum.Enum):
     """Why the run ended."""
 
@@ -126,6 +138,7 @@ class RunnerConfig:
         system_id: the vehicle's MAVLink system id.
         actions: what the headless ground station does.
         lockstep_guard_s: lockstep's wall-clock guard (s; not on the command line).
+        mcu: what plays the microcontroller.
     """
 
     speedup: float | None = 1.0
@@ -144,6 +157,7 @@ class RunnerConfig:
     system_id: int = 1
     actions: GcsActions = GcsActions()
     lockstep_guard_s: float = LOCKSTEP_GUARD_S
+    mcu: McuChoice = McuChoice.EMULATOR
 
     def __post_init__(self) -> None:
         if self.speedup is not None and not (math.isfinite(self.speedup) and self.speedup > 0):
@@ -154,6 +168,9 @@ class RunnerConfig:
                              f"{self.duration_s}")
         if (self.daemon is DaemonChoice.OPEN_LOOP) != (self.open_loop_mm is not None):
             raise ValueError("open-loop piston targets go with DaemonChoice.OPEN_LOOP only")
+        if self.daemon is DaemonChoice.OPEN_LOOP and self.mcu is McuChoice.FIRMWARE:
+            raise ValueError("--open-loop drives the plant with no MCU in the loop: --mcu "
+                             "firmware needs a daemon")
         if self.daemon is DaemonChoice.OPEN_LOOP and (self.actions.any or self.faults.any):
             raise ValueError("--open-loop has no daemon: no ground-station actions or link "
                              "faults")
@@ -255,6 +272,8 @@ class Runner:
         self._pty: PtyLink | None = None
         self._gcs: GcsClient | None = None
         self._process: asyncio.subprocess.Process | None = None
+        self._daemon_death: str | None = None
+        self._firmware: FirmwareMcu | None = None
 
     # ------------------------------------------------------------------ top level
 
@@ -279,17 +298,33 @@ class Runner:
                 if config.truth_file is not None:
                     truth = TruthWriter(files.enter_context(
                         config.truth_file.open("w", encoding="utf-8", newline="")))
-                sim = Simulation(mcu, McuEmulator(system_id=config.system_id), line, truth,
-                                 config.open_loop_mm)
+                sim = Simulation(mcu, self._mcu_end(model), line, truth, config.open_loop_mm)
                 try:
                     await self._run(sim)
                 finally:
                     await self._shut_down()
+                if self._daemon_death is not None:
+                    self._fail_late(self._daemon_death)
                 self._report(sim)
         finally:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(sig)
         return 1 if self._reason is StopReason.FAILED else 0
+
+    def _mcu_end(self, model: VehicleModel) -> McuEnd:
+        """The emulator, or the host firmware started on its own pty (--mcu firmware)."""
+        if self._config.mcu is McuChoice.EMULATOR:
+            return McuEmulator(system_id=self._config.system_id)
+        firmware = FirmwareMcu(find_or_build_binary(), model, system_id=self._config.system_id)
+        self._firmware = firmware
+
+        def reported() -> None:
+            firmware.poll_reports()
+            self._from_daemon.set()
+
+        asyncio.get_running_loop().add_reader(firmware.fileno(), reported)
+        self._say(f"  MCU: the host firmware, pid {firmware.pid}, serial {firmware.serial_path}")
+        return firmware
 
     def _stop(self, reason: StopReason, failure: str | None) -> None:
         if self._reason is None:
@@ -314,7 +349,7 @@ class Runner:
         async with asyncio.TaskGroup() as tasks:
             work = [tasks.create_task(self._drive(sim))]
             if self._process is not None:
-                work.append(tasks.create_task(self._watch_daemon(self._process)))
+                work.append(tasks.create_task(self._watch_daemon(self._process, sim)))
             await self._stopped.wait()
             sim.stop_recording()
             if self._process is not None:
@@ -436,9 +471,9 @@ class Runner:
     async def _lockstep_wait(self, sim: Simulation) -> None:
         """Wait for the command answering this tick's frame (with the guard)."""
         pty = self._pty
-        if pty is None or sim.command_in():
+        if pty is None or sim.command_in() or self._daemon_death is not None:
             await asyncio.sleep(0)  # nothing to wait for: still let signals and timers in
-            if pty is None:
+            if pty is None or self._daemon_death is not None:
                 return
         if pty.peer_closed.is_set() and self._config.daemon is DaemonChoice.BY_HAND:
             self._say(f"sitl: lockstep waits for {pty.path} to be opened again")
@@ -484,13 +519,23 @@ class Runner:
 
     # ------------------------------------------------------------------ the daemon
 
-    async def _watch_daemon(self, process: asyncio.subprocess.Process) -> None:
+    async def _watch_daemon(self, process: asyncio.subprocess.Process, sim: Simulation) -> None:
+        """A daemon that exits by itself: status 0 (a ground station asked) ends the run;
+        otherwise it died, and once the run has started the plant and the MCU go on to the
+        end of --duration, so that the truth shows what the vehicle does then (the MCU's
+        watchdog surfaces it). The run fails either way."""
         status = await process.wait()
         if status == 0:
             self._stop(StopReason.DAEMON_STOPPED, None)
-        else:
-            self._stop(StopReason.FAILED, f"the autopilot daemon exited by itself with status "
-                                          f"{status}")
+            return
+        death = f"the autopilot daemon exited by itself with status {status}"
+        if sim.emulator.last_command() is None or self._config.duration_s is None:
+            self._stop(StopReason.FAILED, death)
+            return
+        self._daemon_death = death
+        self._from_daemon.set()
+        self._say(f"sitl: {death} at t={sim.t_s:.2f} s; the plant and the MCU run on to "
+                  f"t={self._config.duration_s:g} s")
 
     async def _stop_daemon(self, process: asyncio.subprocess.Process) -> None:
         """SIGTERM, then wait for the exit while the ticks go on (the daemon answers a last
@@ -519,6 +564,9 @@ class Runner:
             self._gcs.close()
         if self._pty is not None:
             self._pty.close()
+        if self._firmware is not None:
+            asyncio.get_running_loop().remove_reader(self._firmware.fileno())
+            self._firmware.close()
 
     def _fail_late(self, failure: str) -> None:
         """A failure found while stopping overrides a clean stop reason."""

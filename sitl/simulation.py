@@ -19,14 +19,35 @@ no emulator in the loop: the pistons are driven to the held targets, armed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
-from autopilot.core.state import CommandFlags
+from autopilot.core.state import CommandFlags, PistonCommand, SensorFrame
+from autopilot.protocol.mcu_link import LinkStats
 from sitl.faults import FaultyLine
-from sitl.mcu_emulator import McuEmulator
 from sitl.simulated_mcu import SimulatedMcu
 from sitl.truth import TruthWriter
 
 Four = tuple[float, float, float, float]
+
+
+class McuEnd(Protocol):
+    """The MCU's end of the link as the simulation drives it: sitl.mcu_emulator.McuEmulator,
+    or the real firmware in its own process (sitl.firmware_mcu.FirmwareMcu)."""
+
+    @property
+    def stats(self) -> LinkStats: ...
+
+    def send_sensor_frame(self, frame: SensorFrame) -> None: ...
+
+    def data_to_send(self) -> bytes: ...
+
+    def receive_data(self, data: bytes, now: float) -> None: ...
+
+    def effective_targets(
+        self, now: float
+    ) -> tuple[tuple[float, float, float, float], CommandFlags, bool]: ...
+
+    def last_command(self) -> PistonCommand | None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,13 +78,14 @@ class Simulation:
 
     Args:
         mcu: the plant and sensors, at tick 0.
-        emulator: the MCU's end of the link (frames out, commands in, watchdog).
+        emulator: the MCU's end of the link (frames out, commands in, watchdog): the emulator
+            or the host firmware.
         line: the MCU-to-daemon wire with its faults.
         truth: where to write the truth rows, or None.
         hold_mm: open loop: hold these targets (mm, FL BL BR FR) instead of obeying commands.
     """
 
-    def __init__(self, mcu: SimulatedMcu, emulator: McuEmulator, line: FaultyLine,
+    def __init__(self, mcu: SimulatedMcu, emulator: McuEnd, line: FaultyLine,
                  truth: TruthWriter | None = None, hold_mm: Four | None = None) -> None:
         self._mcu = mcu
         self._emulator = emulator
@@ -83,7 +105,7 @@ class Simulation:
         return self._mcu
 
     @property
-    def emulator(self) -> McuEmulator:
+    def emulator(self) -> McuEnd:
         """The MCU's end of the link."""
         return self._emulator
 
