@@ -24,7 +24,7 @@ def test_the_plant_protocol_records_have_the_firmwares_sizes() -> None:
 
 def test_alt_hold_with_the_firmware_settles_and_holds_within_3_cm(tmp_path: Path) -> None:
     find_or_build_binary()  # built before the run's wall-clock start-up limits
-    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "150",
+    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "60",
                            "--arm", "--mode", "ALT_HOLD", "--target-depth", "0.5",
                            "--truth", "t.csv", *QUIET_GCS, cwd=tmp_path)
     try:
@@ -37,14 +37,14 @@ def test_alt_hold_with_the_firmware_settles_and_holds_within_3_cm(tmp_path: Path
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
     depth = rows[:, TRUTH_COLUMNS.index("depth_m")]
     below_start = depth - depth[0]  # the autopilot's zero is the depth at boot
-    settled = below_start[rows[:, 0] >= 90.0]
+    settled = below_start[rows[:, 0] >= 30.0]
     assert np.max(np.abs(settled - 0.5)) < 0.03, (settled.min(), settled.max())
 
 
 def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
         tmp_path: Path) -> None:
     find_or_build_binary()
-    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "90",
+    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "60",
                            "--arm", "--mode", "ALT_HOLD", "--target-depth", "0.5",
                            "--truth", "t.csv", *QUIET_GCS, cwd=tmp_path)
     try:
@@ -56,10 +56,10 @@ def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
     finally:
         runner.kill()
     assert status == 1
-    assert "sitl: failed at t=90.00 s (4500 ticks)" in out
+    assert "sitl: failed at t=60.00 s (3000 ticks)" in out
     assert "sitl: FAILED: the autopilot daemon exited by itself with status -9" in out
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
-    assert rows[-1, 0] == 90.0  # the truth runs to the end of --duration
+    assert rows[-1, 0] == 60.0  # the truth runs to the end of --duration
     pistons = rows[-1, TRUTH_COLUMNS.index("piston_fl_mm"):]
     assert np.all(pistons > 99.0)  # every piston out: the firmware's watchdog
     depth = rows[:, TRUTH_COLUMNS.index("depth_m")]
