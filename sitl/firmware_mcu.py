@@ -31,6 +31,7 @@ import struct
 import subprocess
 import sys
 import tty
+from dataclasses import astuple
 from pathlib import Path
 
 from autopilot.core.state import CommandFlags, McuStatus, PistonCommand, SensorFrame
@@ -114,28 +115,44 @@ class FirmwareMcu:
         os.close(slave)
         os.set_blocking(master, False)
         self._master = master
-        self._socket, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._socket, self._theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         actuator = model.actuator
-        argv = [str(binary), "--serial", self.serial_path, "--plant-fd", str(theirs.fileno()),
-                "--sysid", str(system_id), "--pwm-min", str(actuator.pwm_min_us),
-                "--pwm-max", str(actuator.pwm_max_us)]
-        try:
-            self._process = subprocess.Popen(argv, pass_fds=(theirs.fileno(),))
-        except OSError as exc:
-            self.close()
-            raise FirmwareError(f"cannot start {binary}: {exc}") from exc
-        finally:
-            theirs.close()
+        self._argv = [str(binary), "--serial", self.serial_path,
+                      "--plant-fd", str(self._theirs.fileno()), "--sysid", str(system_id),
+                      "--pwm-min", str(actuator.pwm_min_us), "--pwm-max", str(actuator.pwm_max_us)]
+        self._process: subprocess.Popen[bytes] | None = None
         self._outbox: list[bytes] = []
         self._last_tick: int | None = None
         self._last_bytes = b""
         self._last_pistons: tuple[float, ...] = (50.0, 50.0, 50.0, 50.0)
         self._report: tuple[int | float, ...] | None = None
+        self._earlier_boots = LinkStats()
+        self._start()
+
+    def _start(self) -> None:
+        try:
+            self._process = subprocess.Popen(self._argv, pass_fds=(self._theirs.fileno(),))
+        except OSError as exc:
+            self.close()
+            raise FirmwareError(f"cannot start {self._argv[0]}: {exc}") from exc
+
+    def reboot(self) -> None:
+        """The microcontroller restarts: the firmware process is killed and started again (its
+        tick, clock, command and watchdog back to their boot state). The counters reported
+        by `stats` carry on across boots, as the emulator's do."""
+        if self._process is not None:
+            self._process.kill()
+            self._process.wait()
+        self._earlier_boots = self.stats
+        self.poll_reports()  # whatever the old process said last is of no use now
+        self._report = None
+        self._last_tick = None
+        self._start()
 
     @property
     def pid(self) -> int:
         """The firmware process's id."""
-        return self._process.pid
+        return 0 if self._process is None else self._process.pid
 
     def fileno(self) -> int:
         """The plant socket, readable when the firmware has reported (call `poll_reports`)."""
@@ -231,10 +248,11 @@ class FirmwareMcu:
     @property
     def stats(self) -> LinkStats:
         """The firmware's link counters, as last reported."""
+        base = self._earlier_boots
         if self._report is None:
-            return LinkStats()
-        s = [int(v) for v in self._report[15:24]]
-        return LinkStats(*s)
+            return base
+        now = [int(v) for v in self._report[15:24]]
+        return LinkStats(*(a + b for a, b in zip(astuple(base), now, strict=True)))
 
     @property
     def tx_dropped_bytes(self) -> int:
@@ -244,7 +262,8 @@ class FirmwareMcu:
     def close(self) -> None:
         """Stop the firmware (it exits when its plant socket closes) and close the pty."""
         self._socket.close()
-        process = getattr(self, "_process", None)
+        self._theirs.close()
+        process = self._process
         if process is not None:
             try:
                 process.wait(timeout=REPLY_TIMEOUT_S)
@@ -272,7 +291,7 @@ class FirmwareMcu:
                                     f"{REPLY_TIMEOUT_S:g} s")
             packet = self._socket.recv(REPORT.size)
             if len(packet) != REPORT.size:
-                code = self._process.poll()
+                code = None if self._process is None else self._process.poll()
                 raise FirmwareError(f"the host firmware has gone (exit status {code})")
             self._report = REPORT.unpack(packet)
             if int(self._report[0]) == kind:
