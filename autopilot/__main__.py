@@ -8,6 +8,7 @@ import logging
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -26,6 +27,7 @@ from autopilot.runtime.config import (
     parse_serial_spec,
     parse_system_id,
 )
+from autopilot.runtime.teensy_port import PortNotFound, find_teensy_port
 
 T = TypeVar("T")
 
@@ -50,7 +52,9 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                     "over MAVLink 2.")
     parser.add_argument("--serial", required=True, metavar="DEVICE[:BAUD]",
                         type=_argument(parse_serial_spec),
-                        help="the MCU's serial device, e.g. /dev/ttyACM0 or /dev/ttyUSB0:115200")
+                        help="the MCU's serial device, e.g. /dev/reefglider-mcu (the udev rule's "
+                             "name), /dev/ttyACM0 or /dev/ttyUSB0:115200; auto: the one Teensy "
+                             "(USB 16c0:0483) plugged in")
     parser.add_argument("--gcs", action="append", metavar="URL",
                         type=_argument(parse_gcs_url),
                         help=f"ground-station link, repeatable: udpout:HOST:PORT, "
@@ -75,6 +79,11 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                              "not a lost link)")
     args = parser.parse_args(list(argv))
     serial: SerialSpec = args.serial
+    if serial.device == "auto":
+        try:
+            serial = replace(serial, device=find_teensy_port())
+        except PortNotFound as err:
+            parser.error(str(err))
     gcs: list[GcsUrl] = args.gcs or [parse_gcs_url(DEFAULT_GCS_URL)]
     return Config(serial=serial, gcs=tuple(gcs), data_dir=args.data_dir, log_dir=args.log_dir,
                   vehicle_file=args.vehicle, system_id=args.sysid,
