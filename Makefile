@@ -40,6 +40,11 @@ firmware: $(VENV)/.installed-test
 firmware-test: firmware
 	$(FIRMWARE_BUILD)/firmware_tests
 	firmware/tools/cross_size.sh $(FIRMWARE_BUILD)/cortex-m7 $(FIRMWARE_BUILD)/generated/mavlink
+	@if command -v cppcheck > /dev/null; then \
+	  cppcheck --error-exitcode=1 --enable=warning,style,performance,portability --std=c++17 -q \
+	    --suppress=missingIncludeSystem -I firmware/core -I firmware/host \
+	    firmware/core firmware/host firmware/teensy && echo "firmware: cppcheck clean"; \
+	else echo "firmware: SKIPPED cppcheck: not installed (apt-get install cppcheck)"; fi
 
 test: lint typecheck firmware-test pytest
 

@@ -1,6 +1,8 @@
 #include "bno055.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace rg {
 
@@ -132,8 +134,8 @@ void Bno055::tick() {
 ImuSample Bno055::sample() const {
   if (healthy_) return sample_;
   ImuSample dead{};
-  for (float& v : dead.quat_wxyz) v = NAN;
-  for (float& v : dead.rate_rad_s) v = NAN;
+  std::fill(std::begin(dead.quat_wxyz), std::end(dead.quat_wxyz), NAN);
+  std::fill(std::begin(dead.rate_rad_s), std::end(dead.rate_rad_s), NAN);
   return dead;
 }
 

@@ -50,7 +50,8 @@ void Firmware::receive(uint64_t now_us) {
   }
 }
 
-Refusal Firmware::check(const Frame& frame, const WireCommand& command, uint64_t& tick) const {
+Refusal Firmware::check(const Frame& frame, const WireCommand& command,
+                        uint64_t& full_tick) const {
   if (frame.sysid != board_.system_id || frame.compid != kAutopilotComponentId) {
     return Refusal::kNotFromAutopilot;
   }
@@ -61,12 +62,12 @@ Refusal Firmware::check(const Frame& frame, const WireCommand& command, uint64_t
   if (!any_sent_) return Refusal::kTickNotSent;
   const uint64_t last_sent = ticks_sent_ - 1;
   if (last_sent <= kLastUnwrappedTick) {
-    tick = command.tick;
-    if (tick > last_sent) return Refusal::kTickNotSent;
+    full_tick = command.tick;
+    if (full_tick > last_sent) return Refusal::kTickNotSent;
   } else {
-    tick = last_sent - static_cast<uint32_t>(static_cast<uint32_t>(last_sent) - command.tick);
+    full_tick = last_sent - static_cast<uint32_t>(static_cast<uint32_t>(last_sent) - command.tick);
   }
-  if (has_command_ && tick <= command_tick_) return Refusal::kNotNewer;
+  if (has_command_ && full_tick <= command_tick_) return Refusal::kNotNewer;
   for (float target : command.target_mm) {
     if (!std::isfinite(target) || target < 0.0f || target > kStrokeMm) {
       return Refusal::kBadTarget;
@@ -81,18 +82,18 @@ void Firmware::handle_frame(const Frame& frame, uint64_t now_us) {
     ++stats_.other_messages;
     return;
   }
-  const WireCommand command = decode_command(frame);
-  uint64_t tick = 0;
-  last_refusal_ = check(frame, command, tick);
+  const WireCommand received = decode_command(frame);
+  uint64_t received_tick = 0;
+  last_refusal_ = check(frame, received, received_tick);
   if (last_refusal_ != Refusal::kNone) {
     ++stats_.frames_rejected;
     return;
   }
-  if (has_command_ && tick > command_tick_ + 1) {
-    stats_.frames_lost += static_cast<uint32_t>(tick - command_tick_ - 1);
+  if (has_command_ && received_tick > command_tick_ + 1) {
+    stats_.frames_lost += static_cast<uint32_t>(received_tick - command_tick_ - 1);
   }
-  command_ = command;
-  command_tick_ = tick;
+  command_ = received;
+  command_tick_ = received_tick;
   command_at_us_ = now_us;
   has_command_ = true;
   ++stats_.frames_received;

@@ -80,7 +80,7 @@ class Firmware {
  private:
   void receive(uint64_t now_us);
   void handle_frame(const Frame& frame, uint64_t now_us);
-  Refusal check(const Frame& frame, const WireCommand& command, uint64_t& tick) const;
+  Refusal check(const Frame& frame, const WireCommand& command, uint64_t& full_tick) const;
   bool evaluate_watchdog(uint64_t now_us);  // true when it changed
   void actuate();
   void tick(uint64_t now_us);

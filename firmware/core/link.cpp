@@ -1,6 +1,8 @@
 #include "link.hpp"
 
+#include <algorithm>
 #include <cstring>
+#include <iterator>
 
 #include "reefglider_mcu/mavlink.h"  // generated at build time from the dialect XML
 
@@ -94,13 +96,15 @@ FrameReceiver::Step FrameReceiver::step(LinkStats& stats) {
 
 bool FrameReceiver::track_sequence(uint8_t sysid, uint8_t compid, uint8_t seq) {
   ++frames_seen_;
-  for (Sender& sender : senders_) {
-    if (sender.used && sender.sysid == sysid && sender.compid == compid) {
-      const bool gap = seq != static_cast<uint8_t>(sender.last_seq + 1);
-      sender.last_seq = seq;
-      sender.last_use = frames_seen_;
-      return gap;
-    }
+  Sender* const known =
+      std::find_if(std::begin(senders_), std::end(senders_), [&](const Sender& sender) {
+        return sender.used && sender.sysid == sysid && sender.compid == compid;
+      });
+  if (known != std::end(senders_)) {
+    const bool gap = seq != static_cast<uint8_t>(known->last_seq + 1);
+    known->last_seq = seq;
+    known->last_use = frames_seen_;
+    return gap;
   }
   Sender* slot = &senders_[0];  // a new sender: a free slot, or the least recently heard
   for (Sender& sender : senders_) {

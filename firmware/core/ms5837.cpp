@@ -56,7 +56,7 @@ Ms5837Result ms5837_compensate(const uint16_t c[7], uint32_t d1, uint32_t d2) {
 }
 
 uint8_t ms5837_crc4(const uint16_t prom[7]) {
-  uint16_t words[8] = {static_cast<uint16_t>(prom[0] & 0x0FFF), prom[1], prom[2], prom[3],
+  const uint16_t words[8] = {static_cast<uint16_t>(prom[0] & 0x0FFF), prom[1], prom[2], prom[3],
                        prom[4], prom[5], prom[6], 0};
   uint16_t remainder = 0;
   for (unsigned count = 0; count < 16; ++count) {

@@ -1,6 +1,8 @@
 #include "pistons.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace rg {
 
@@ -40,10 +42,8 @@ void StallDetector::update(uint8_t piston, float target_mm, float position_mm) {
 }
 
 bool StallDetector::stalled() const {
-  for (uint32_t ticks : still_ticks_) {
-    if (ticks >= kStallTicks) return true;
-  }
-  return false;
+  return std::any_of(std::begin(still_ticks_), std::end(still_ticks_),
+                     [](uint32_t ticks) { return ticks >= kStallTicks; });
 }
 
 }  // namespace rg
