@@ -1,5 +1,6 @@
 """`--no-autopilot`: the runner prints a pty path that anything can open and talk to with
 McuLink, as a daemon started by hand would; the link faults it injects are what McuLink counts.
+Both MCUs: the emulator and the real firmware (`--mcu firmware`).
 """
 
 from __future__ import annotations
@@ -9,12 +10,16 @@ import re
 import select
 from pathlib import Path
 
+import pytest
+
 from autopilot.core.state import CommandFlags, PistonCommand
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
+from sitl.firmware_mcu import find_or_build_binary
 from tests.sitl_runner.runner_process import RunnerProcess
 
 DURATION_S = 4.0
 TICKS = round(DURATION_S / 0.02)
+MCUS = pytest.mark.parametrize("mcu", ["emulator", "firmware"])
 
 
 def _serve(path: str, link: McuLink, timeout_s: float = 20.0) -> list[int]:
@@ -48,8 +53,12 @@ def _serve(path: str, link: McuLink, timeout_s: float = 20.0) -> list[int]:
         os.close(fd)
 
 
-def test_pty_path_talks_mcu_link_and_faults_are_applied_and_counted(tmp_path: Path) -> None:
-    runner = RunnerProcess("--no-autopilot", "--speedup", "max", "--duration",
+@MCUS
+def test_pty_path_talks_mcu_link_and_faults_are_applied_and_counted(tmp_path: Path,
+                                                                    mcu: str) -> None:
+    if mcu == "firmware":
+        find_or_build_binary()  # before the runner's wall-clock limits start
+    runner = RunnerProcess("--mcu", mcu, "--no-autopilot", "--speedup", "max", "--duration",
                            f"{DURATION_S:g}", "--seed", "6", "--link-garbage", "2000",
                            "--link-drop", "0.1", "--truth", "t.csv", cwd=tmp_path)
     try:
@@ -106,8 +115,13 @@ def _frames(fd: int, link: McuLink, count: int, timeout_s: float = 20.0) -> list
     return ticks
 
 
-def test_real_time_run_survives_the_daemon_closing_and_reopening_the_pty(tmp_path: Path) -> None:
-    runner = RunnerProcess("--no-autopilot", "--speedup", "4", "--duration", "4", cwd=tmp_path)
+@MCUS
+def test_real_time_run_survives_the_daemon_closing_and_reopening_the_pty(tmp_path: Path,
+                                                                         mcu: str) -> None:
+    if mcu == "firmware":
+        find_or_build_binary()  # before the runner's wall-clock limits start
+    runner = RunnerProcess("--mcu", mcu, "--no-autopilot", "--speedup", "4", "--duration", "4",
+                           cwd=tmp_path)
     try:
         path = runner.read_until(r"MCU serial \(pty\): (\S+)").group(1)
         fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
