@@ -87,6 +87,7 @@ FrameReceiver::Step FrameReceiver::step(LinkStats& stats) {
   frame_.sysid = buffer_[5];
   frame_.compid = buffer_[6];
   frame_.length = static_cast<uint8_t>(payload_length);
+  frame_.wire_length = static_cast<uint16_t>(expected);
   std::memset(frame_.payload, 0, sizeof frame_.payload);
   std::memcpy(frame_.payload, buffer_ + header, payload_length);
   if (track_sequence(frame_.sysid, frame_.compid, frame_.seq)) stats.sequence_gaps += 1;

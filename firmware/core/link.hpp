@@ -48,6 +48,7 @@ struct Frame {
   uint8_t compid;
   uint8_t seq;
   uint8_t length;                // payload bytes on the wire (before zero-extension)
+  uint16_t wire_length;          // the whole frame's bytes, signature included
   uint8_t payload[255];          // zero-extended to 255 bytes
 };
 

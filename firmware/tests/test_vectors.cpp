@@ -195,3 +195,39 @@ TEST(vectors_streams_are_counted_as_the_emulator_counts_them) {
     }
   }
 }
+
+// Every stream at once, fed a byte per main-loop pass and in one piece: the same counts, and
+// every byte is in a frame, in the garbage count, or still pending.
+TEST(vectors_byte_by_byte_equals_one_piece_and_every_byte_is_accounted_for) {
+  std::vector<uint8_t> all;
+  for (const Vector& v : load()) {
+    if (v.kind == "stream") all.insert(all.end(), v.bytes.begin(), v.bytes.end());
+  }
+  rg::test::Rig whole;
+  whole.ticks(0, 10);
+  whole.board.feed(all);
+  whole.at(190000);
+  rg::test::Rig bytes;
+  bytes.ticks(0, 10);
+  for (uint8_t b : all) {
+    bytes.board.feed({b});
+    bytes.at(190000);
+  }
+  const rg::LinkStats& a = whole.firmware.stats();
+  const rg::LinkStats& b = bytes.firmware.stats();
+  CHECK_EQ(a.frames_received, b.frames_received);
+  CHECK_EQ(a.frames_rejected, b.frames_rejected);
+  CHECK_EQ(a.crc_errors, b.crc_errors);
+  CHECK_EQ(a.garbage_bytes, b.garbage_bytes);
+  CHECK_EQ(a.sequence_gaps, b.sequence_gaps);
+  CHECK_EQ(a.other_messages, b.other_messages);
+
+  rg::FrameReceiver receiver;
+  rg::LinkStats stats;
+  size_t in_frames = 0;
+  for (uint8_t byte : all) {
+    receiver.push(byte);
+    while (receiver.next(stats)) in_frames += receiver.frame().wire_length;
+  }
+  CHECK_EQ(in_frames + stats.garbage_bytes + receiver.pending_bytes(), all.size());
+}
