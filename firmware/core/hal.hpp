@@ -18,7 +18,6 @@ enum class AdcChannel : uint8_t { kPistonFl = 0, kPistonBl, kPistonBr, kPistonFr
 
 class Hal {
  public:
-  virtual ~Hal() = default;
 
   // Microseconds since boot, monotonic (64 bits: never wraps).
   virtual uint64_t micros() = 0;
@@ -46,6 +45,11 @@ class Hal {
   virtual size_t serial_write_space() = 0;
   // Queue bytes to send (at most serial_write_space()); returns how many were taken.
   virtual size_t serial_write(const uint8_t* data, size_t length) = 0;
+
+ protected:
+  // Not virtual, and not public: a board is never deleted through a Hal pointer, and a virtual
+  // destructor would bring operator delete (and with it the heap) into the image.
+  ~Hal() = default;
 };
 
 }  // namespace rg

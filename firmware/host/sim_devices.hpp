@@ -55,6 +55,9 @@ class SimBoard : public Hal {
   uint16_t adc_read(AdcChannel channel) override;
   bool leak_input() override { return readings_.leak == board_.leak_active_high; }
 
+ protected:
+  ~SimBoard() = default;  // as Hal's: never deleted through a base pointer
+
  private:
   bool bno_write(const uint8_t* data, size_t length);
   bool bno_read(uint8_t reg, uint8_t* rx, size_t length);

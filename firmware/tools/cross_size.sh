@@ -5,8 +5,9 @@
 #
 # Compiles firmware/core/*.cpp with Debian's arm-none-eabi-g++ (the flags of the Teensy 4 core),
 # links them with a do-nothing board (firmware/tools/size_probe.cpp) and newlib-nano so that
-# only what the core uses is counted, and prints arm-none-eabi-size: text + data is flash,
-# data + bss is RAM. Exits 0 with a clear SKIPPED line when the compiler is absent.
+# only what the core uses is counted, checks that no heap function is linked in, and prints
+# arm-none-eabi-size: text + data is flash, data + bss is RAM. Exits 0 with a clear SKIPPED line
+# when the compiler is absent.
 set -euo pipefail
 build="$1"
 mavlink="$2"
@@ -29,6 +30,14 @@ for source in "$here"/core/*.cpp "$here/tools/size_probe.cpp"; do
 done
 arm-none-eabi-g++ -mcpu=cortex-m7 -mthumb -mfloat-abi=hard -mfpu=fpv5-d16 \
   --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections -o "$build/core.elf" "${objects[@]}"
+# No heap: neither the allocator nor operator new/delete may be linked in.
+heap="$(arm-none-eabi-nm "$build/core.elf" | grep -E ' (malloc|free|_sbrk|_Znwj|_Znaj|_ZdlPv|_ZdaPv)$' || true)"
+if [ -n "$heap" ]; then
+  echo "firmware: the core links the heap in:" >&2
+  echo "$heap" >&2
+  exit 1
+fi
+echo "firmware: no heap linked in (no malloc, free, _sbrk, operator new or delete)"
 echo "firmware: Cortex-M7 core (arm-none-eabi-g++ $(arm-none-eabi-g++ -dumpversion), -Os):"
 arm-none-eabi-size "$build/core.elf"
 arm-none-eabi-size "$build/core.elf" | awk 'NR == 2 {
