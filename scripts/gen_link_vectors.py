@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from autopilot.core.state import (  # noqa: E402
+from autopilot.link_contract import (  # noqa: E402
     CommandFlags,
     ImuCalibration,
     McuStatus,

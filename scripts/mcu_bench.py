@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 import serial  # noqa: E402
 
-from autopilot.core.state import CommandFlags, PistonCommand, SensorFrame  # noqa: E402
+from autopilot.link_contract import CommandFlags, PistonCommand, SensorFrame  # noqa: E402
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived  # noqa: E402
 from autopilot.runtime.teensy_port import PortNotFound, find_teensy_port  # noqa: E402
 

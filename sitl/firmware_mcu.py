@@ -34,7 +34,7 @@ import tty
 from dataclasses import astuple
 from pathlib import Path
 
-from autopilot.core.state import CommandFlags, McuStatus, PistonCommand, SensorFrame
+from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand, SensorFrame
 from autopilot.model.vehicle import VehicleModel, pwm_us_to_stroke
 from autopilot.protocol.mcu_link import LinkStats
 

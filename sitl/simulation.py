@@ -27,7 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Protocol
 
-from autopilot.core.state import CommandFlags, PistonCommand, SensorFrame
+from autopilot.link_contract import CommandFlags, PistonCommand, SensorFrame
 from autopilot.protocol.mcu_link import LinkStats
 from sitl.faults import FaultyLine
 from sitl.hardware_faults import HardwareFaultPlan

@@ -40,7 +40,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from autopilot.core.state import PISTON_NAMES, CommandFlags, McuStatus, PistonCommand, SensorFrame
+from autopilot.link_contract import (
+    PISTON_NAMES,
+    CommandFlags,
+    McuStatus,
+    PistonCommand,
+    SensorFrame,
+)
 
 TICK_US = 20_000  # the MCU's 50 Hz tick
 

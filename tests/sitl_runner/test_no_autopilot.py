@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from autopilot.core.state import CommandFlags, PistonCommand
+from autopilot.link_contract import CommandFlags, PistonCommand
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived
 from sitl.firmware_mcu import find_or_build_binary
 from tests.sitl_runner.runner_process import RunnerProcess
