@@ -328,7 +328,6 @@ class Runner:
             self._from_daemon.set()
 
         asyncio.get_running_loop().add_reader(firmware.fileno(), reported)
-        self._say(f"  MCU: the host firmware, pid {firmware.pid}, serial {firmware.serial_path}")
         return firmware
 
     def _stop(self, reason: StopReason, failure: str | None) -> None:
@@ -597,6 +596,9 @@ class Runner:
         else:
             assert self._pty is not None
             say(f"  MCU serial (pty): {self._pty.path}")
+            if self._firmware is not None:
+                say(f"  MCU: the host firmware (firmware/), pid {self._firmware.pid}, on its own "
+                    f"serial {self._firmware.serial_path}")
             for url in config.gcs_urls:
                 say(f"  ground stations: {url}" + (
                     "  (QGroundControl on this machine connects by itself; "
