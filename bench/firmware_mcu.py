@@ -10,6 +10,7 @@ the same invocation, with the load average.
 Usage:
     python bench/firmware_mcu.py                  # 2 runs of each, 60 s of vehicle time each
     python bench/firmware_mcu.py --runs 1 --duration 20
+    python bench/firmware_mcu.py --smoke          # one short run of each; for the test suite
 """
 
 from __future__ import annotations
@@ -66,7 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=2, help="runs of each MCU (default 2)")
     parser.add_argument("--duration", type=float, default=60.0,
                         help="vehicle seconds per run (default 60)")
+    parser.add_argument("--smoke", action="store_true", help="one run of 6 s of each")
     args = parser.parse_args(argv)
+    if args.smoke:
+        args.runs, args.duration = 1, 6.0
     find_or_build_binary()  # not timed
     factors: dict[str, list[float]] = {"emulator": [], "firmware": []}
     for _ in range(args.runs):

@@ -36,7 +36,7 @@ from pathlib import Path
 
 from autopilot.link_contract import CommandFlags, McuStatus, PistonCommand, SensorFrame
 from autopilot.model.vehicle import VehicleModel, pwm_us_to_stroke
-from autopilot.protocol.mcu_link import LinkStats
+from autopilot.protocol.mcu_link import LinkStats, McuLink
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRMWARE_DIR = ROOT / "firmware"
@@ -273,6 +273,15 @@ class FirmwareMcu:
         with contextlib.suppress(OSError):
             os.close(self._master)
 
+    def wait_for_command(self, tick: int) -> None:
+        """Block until the firmware has taken a command for tick (or a later one).
+
+        Raises:
+            FirmwareError: it did not report one in time.
+        """
+        while (last := self.last_command()) is None or last.tick < tick:
+            self._await_report(REPORT_SERIAL)
+
     def _hold_positions(self) -> tuple[float, float, float, float]:
         """Targets to go with HOLD (which the plant ignores): the last readings, finite."""
         p = tuple(50.0 if math.isnan(v) else v for v in self._last_pistons)
@@ -309,3 +318,55 @@ class FirmwareMcu:
             chunks.append(chunk)
             missing -= len(chunk)
         return b"".join(chunks)
+
+
+class HeldTargets:
+    """`--open-loop` through the firmware: each frame the firmware sends is answered at once
+    with the held targets, as a daemon that never changes its mind would (an McuEnd for
+    `Simulation`, over a `FirmwareMcu`). The pistons then follow the firmware's PWM.
+
+    Args:
+        firmware: the host firmware.
+        targets_mm: the held targets (mm, FL BL BR FR).
+        system_id: the vehicle's MAVLink system id.
+    """
+
+    def __init__(self, firmware: FirmwareMcu, targets_mm: tuple[float, float, float, float],
+                 *, system_id: int = 1) -> None:
+        self._firmware = firmware
+        self._targets = targets_mm
+        self._link = McuLink(system_id=system_id)
+
+    @property
+    def stats(self) -> LinkStats:
+        """The firmware's counters."""
+        return self._firmware.stats
+
+    def send_sensor_frame(self, frame: SensorFrame) -> None:
+        """The firmware's tick, then the command for it, taken before this returns."""
+        self._firmware.send_sensor_frame(frame)
+        self._link.send_command(PistonCommand(frame.tick, self._targets, CommandFlags.ARMED))
+        self._firmware.receive_data(self._link.data_to_send(), 0.0)
+        self._firmware.wait_for_command(frame.tick)
+
+    def data_to_send(self) -> bytes:
+        """The firmware's frames (nobody reads them in open loop)."""
+        return self._firmware.data_to_send()
+
+    def receive_data(self, data: bytes, now: float) -> None:
+        """Bytes for the firmware's serial line."""
+        self._firmware.receive_data(data, now)
+
+    def effective_targets(
+        self, now: float
+    ) -> tuple[tuple[float, float, float, float], CommandFlags, bool]:
+        """What the firmware's outputs drive the pistons to."""
+        return self._firmware.effective_targets(now)
+
+    def last_command(self) -> PistonCommand | None:
+        """The command in force at the firmware."""
+        return self._firmware.last_command()
+
+    def reboot(self) -> None:
+        """The firmware restarts."""
+        self._firmware.reboot()

@@ -58,7 +58,7 @@ import numpy as np
 from autopilot.core.state import Mode
 from autopilot.model.vehicle import VehicleModel, load_vehicle
 from sitl.faults import FaultyLine, LinkFaults
-from sitl.firmware_mcu import FirmwareMcu, find_or_build_binary
+from sitl.firmware_mcu import FirmwareMcu, HeldTargets, find_or_build_binary
 from sitl.gcs_client import GcsClient
 from sitl.hardware_faults import HardwareFault, HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, GcsActions, fly, follow_mission
@@ -172,9 +172,6 @@ class RunnerConfig:
                              f"{self.duration_s}")
         if (self.daemon is DaemonChoice.OPEN_LOOP) != (self.open_loop_mm is not None):
             raise ValueError("open-loop piston targets go with DaemonChoice.OPEN_LOOP only")
-        if self.daemon is DaemonChoice.OPEN_LOOP and self.mcu is McuChoice.FIRMWARE:
-            raise ValueError("--open-loop drives the plant with no MCU in the loop: --mcu "
-                             "firmware needs a daemon")
         if self.daemon is DaemonChoice.OPEN_LOOP and (self.actions.any or self.faults.any):
             raise ValueError("--open-loop has no daemon: no ground-station actions or link "
                              "faults")
@@ -302,8 +299,10 @@ class Runner:
                 if config.truth_file is not None:
                     truth = TruthWriter(files.enter_context(
                         config.truth_file.open("w", encoding="utf-8", newline="")))
-                sim = Simulation(mcu, self._mcu_end(model), line, truth, config.open_loop_mm,
-                                 HardwareFaultPlan(config.hardware))
+                end = self._mcu_end(model)
+                # Open loop bypasses the emulator; through the firmware it is the firmware's.
+                hold = None if self._firmware is not None else config.open_loop_mm
+                sim = Simulation(mcu, end, line, truth, hold, HardwareFaultPlan(config.hardware))
                 try:
                     await self._run(sim)
                 finally:
@@ -317,11 +316,15 @@ class Runner:
         return 1 if self._reason is StopReason.FAILED else 0
 
     def _mcu_end(self, model: VehicleModel) -> McuEnd:
-        """The emulator, or the host firmware started on its own pty (--mcu firmware)."""
-        if self._config.mcu is McuChoice.EMULATOR:
-            return McuEmulator(system_id=self._config.system_id)
-        firmware = FirmwareMcu(find_or_build_binary(), model, system_id=self._config.system_id)
+        """The emulator, or the host firmware started on its own pty (--mcu firmware); in open
+        loop, the firmware answered with the held targets at every tick."""
+        config = self._config
+        if config.mcu is McuChoice.EMULATOR:
+            return McuEmulator(system_id=config.system_id)
+        firmware = FirmwareMcu(find_or_build_binary(), model, system_id=config.system_id)
         self._firmware = firmware
+        if config.open_loop_mm is not None:
+            return HeldTargets(firmware, config.open_loop_mm, system_id=config.system_id)
 
         def reported() -> None:
             firmware.poll_reports()
@@ -455,6 +458,8 @@ class Runner:
                     return
             if self._stopped.is_set():
                 sim.stop_recording()  # the MCU goes on ticking while the daemon stops
+            if self._pty is None and self._firmware is not None:
+                sim.transmit()  # open loop through the firmware: its tick, and the held command
             sim.advance()
             clock.ticked()
             if self._gcs is not None and sim.tick % GCS_HEARTBEAT_EVERY_TICKS == 0:
@@ -593,6 +598,9 @@ class Runner:
             assert config.open_loop_mm is not None
             say("  open loop, no daemon: pistons held at "
                 + ",".join(f"{t:g}" for t in config.open_loop_mm) + " mm (FL,BL,BR,FR)")
+            if self._firmware is not None:
+                say(f"  MCU: the host firmware (firmware/), pid {self._firmware.pid}, given "
+                    "those targets as the command for every frame")
         else:
             assert self._pty is not None
             say(f"  MCU serial (pty): {self._pty.path}")

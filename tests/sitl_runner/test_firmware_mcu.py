@@ -7,7 +7,9 @@ import signal
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from sitl.__main__ import main
 from sitl.firmware_mcu import REPORT, TICK_REQUEST, find_or_build_binary
 from sitl.truth import TRUTH_COLUMNS
 from tests.sitl_runner.runner_process import RunnerProcess
@@ -64,3 +66,20 @@ def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
     assert np.all(pistons > 99.0)  # every piston out: the firmware's watchdog
     depth = rows[:, TRUTH_COLUMNS.index("depth_m")]
     assert depth[-1] <= depth[0] + 0.01  # back at the surface
+
+
+def test_open_loop_through_the_firmware_holds_the_targets_by_its_pwm(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    find_or_build_binary()
+    truth = tmp_path / "t.csv"
+    status = main(["--mcu", "firmware", "--open-loop", "70,50,50,70", "--duration", "20",
+                   "--speedup", "max", "--truth", str(truth)])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "MCU: the host firmware" in out
+    rows = np.loadtxt(truth, delimiter=",", skiprows=1)
+    assert rows.shape == (1001, len(TRUTH_COLUMNS))
+    pistons = rows[-1, TRUTH_COLUMNS.index("piston_fl_mm"):]
+    np.testing.assert_allclose(pistons, [70.0, 50.0, 50.0, 70.0], atol=0.5)
+    pitch = rows[:, TRUTH_COLUMNS.index("pitch_deg")]
+    assert pitch[-1] > 1.0  # the front pair out: nose up, as with the emulator's open loop
