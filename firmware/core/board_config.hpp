@@ -35,8 +35,6 @@ struct BoardConfig {
   uint8_t pin_leak = 6;
   // I2C: Wire on pins 18 (SDA) and 19 (SCL), 400 kHz, 3.3 V pull-ups on the sensor boards.
   uint32_t i2c_clock_hz = 400000;
-  // Every I2C transaction is abandoned after this long (Teensy Wire timeout).
-  uint32_t i2c_timeout_us = 2000;
 
   // ---- I2C addresses ----
   uint8_t bno055_address = 0x28;  // ADR (COM3) low; 0x29 with it high

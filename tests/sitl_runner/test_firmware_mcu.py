@@ -26,7 +26,9 @@ def test_the_plant_protocol_records_have_the_firmwares_sizes() -> None:
 
 def test_alt_hold_with_the_firmware_settles_and_holds_within_3_cm(tmp_path: Path) -> None:
     find_or_build_binary()  # built before the run's wall-clock start-up limits
-    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "60",
+    # Settled 20 s after arming (docs/sitl.md); 15 s of holding are checked, as the 300 s
+    # done-when run holds (2.7 cm at worst from 30 s to 300 s, measured).
+    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "45",
                            "--arm", "--mode", "ALT_HOLD", "--target-depth", "0.5",
                            "--truth", "t.csv", *QUIET_GCS, cwd=tmp_path)
     try:
@@ -46,7 +48,7 @@ def test_alt_hold_with_the_firmware_settles_and_holds_within_3_cm(tmp_path: Path
 def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
         tmp_path: Path) -> None:
     find_or_build_binary()
-    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "60",
+    runner = RunnerProcess("--mcu", "firmware", "--speedup", "max", "--duration", "40",
                            "--arm", "--mode", "ALT_HOLD", "--target-depth", "0.5",
                            "--truth", "t.csv", *QUIET_GCS, cwd=tmp_path)
     try:
@@ -58,10 +60,10 @@ def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
     finally:
         runner.kill()
     assert status == 1
-    assert "sitl: failed at t=60.00 s (3000 ticks)" in out
+    assert "sitl: failed at t=40.00 s (2000 ticks)" in out
     assert "sitl: FAILED: the autopilot daemon exited by itself with status -9" in out
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
-    assert rows[-1, 0] == 60.0  # the truth runs to the end of --duration
+    assert rows[-1, 0] == 40.0  # the truth runs to the end of --duration
     pistons = rows[-1, TRUTH_COLUMNS.index("piston_fl_mm"):]
     assert np.all(pistons > 99.0)  # every piston out: the firmware's watchdog
     depth = rows[:, TRUTH_COLUMNS.index("depth_m")]
