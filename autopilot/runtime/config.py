@@ -23,6 +23,12 @@ from autopilot.errors import AutopilotError
 
 DEFAULT_BAUD = 115200
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl listens
+DEFAULT_LOG_MAX_MB = 2000.0  # about 25 hours of log.bin at 1.3 MB/min
+DEFAULT_LOG_RATE_KB_S = 200.0
+
+
+SIGNING_KEY_FILE = "signing.key"
+"""The signing key file's name in the data directory (without --signing-key)."""
 
 
 class ConfigError(AutopilotError):
@@ -81,6 +87,12 @@ class Config:
         log_dir: parent of the per-run log folders.
         system_id: MAVLink system id of the vehicle (1..254).
         mcu_timeout_s: wall-clock silence of the MCU link after which it counts as lost (s).
+        signing_key_file: the MAVLink 2 signing key file, or None for `signing.key` in the
+            data directory (`runtime.signing_files`).
+        log_max_mb: cap on the run folders under log_dir together, MB (None: no cap); the
+            oldest runs are removed first, never the current one.
+        log_rate_kb_s: the most log download over MAVLink may take, per ground station, kB/s
+            (it slows down by itself when the ground station loses data).
     """
 
     serial: SerialSpec
@@ -90,6 +102,15 @@ class Config:
     vehicle_file: Path | None = None
     system_id: int = 1
     mcu_timeout_s: float = 0.3
+    signing_key_file: Path | None = None
+
+    @property
+    def signing_key_path(self) -> Path:
+        """The key file in use."""
+        return self.data_dir / SIGNING_KEY_FILE if self.signing_key_file is None \
+            else self.signing_key_file
+    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
+    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
 
 
 _HINTS = {
@@ -190,6 +211,38 @@ def parse_mcu_timeout(text: str) -> float:
         value = math.nan
     if not low <= value <= high:
         raise ConfigError(f"MCU timeout {text!r}: expected seconds from {low:g} to {high:g}")
+    return value
+
+
+def parse_log_max_mb(text: str) -> float | None:
+    """Parse `--log-max-mb` (MB; "none" for no cap).
+
+    Raises:
+        ConfigError: neither "none" nor a number of at least 1.
+    """
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 1.0 <= value < math.inf:
+        raise ConfigError(f"log cap {text!r}: expected megabytes (at least 1) or 'none'")
+    return value
+
+
+def parse_log_rate(text: str) -> float:
+    """Parse `--log-rate` (kB/s of log download per ground station).
+
+    Raises:
+        ConfigError: not a number from 1 to 100000.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 1.0 <= value <= 100_000.0:
+        raise ConfigError(f"log rate {text!r}: expected kB/s from 1 to 100000")
     return value
 
 

@@ -22,7 +22,13 @@ to HOLD (`Autopilot.request_hold`), so the answer to the next sensor frame tells
 HOLD and the tick log records that command (the MCU accepts only a command for a tick it
 has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
 and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
-closed; then the persister and the log flusher finish their last writes and the files close.
+closed; then the persister and the log flusher finish their last writes (and the signing
+timestamp its last save) and the files close.
+
+MAVLink 2 signing: the key file (`--signing-key`, `signing_files`) is read at each boot, and a
+key file others could read stops the daemon before anything starts; the endpoint does the
+signing, and asks for the key to be stored (SETUP_SIGNING) and the timestamp to be saved (at
+boot and every 30 s of it), which happens here, off the loop for the timestamp.
 
 A reboot request (param1=1) does the same and then boots again in the same process: a clean
 restart of the task group with every object rebuilt, the parameters and the mission read back
@@ -62,12 +68,20 @@ from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
+    LogEraseRequested,
     RebootRequested,
     ShutdownRequested,
     StorageWriteRequested,
     SystemTimeReceived,
 )
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
+from autopilot.protocol.gcs.log_service import LogTransferConfig
+from autopilot.protocol.gcs.signing import (
+    SigningEvent,
+    SigningKeyChanged,
+    SigningTimestampDue,
+    boot_timestamp,
+)
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
@@ -78,6 +92,7 @@ from autopilot.protocol.mcu_link import (
     SensorFrameReceived,
     TickGap,
 )
+from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
 from autopilot.runtime.config import Config
 from autopilot.runtime.gcs_transport import (
@@ -88,18 +103,20 @@ from autopilot.runtime.gcs_transport import (
     open_or_explain,
 )
 from autopilot.runtime.logs import (
+    BINLOG_NAME,
     DAEMON_LOG_NAME,
     PM_NAME,
-    TICKLOG_NAME,
     TLOG_NAME,
+    BinLog,
     BufferedLog,
     LogFlusher,
-    TickLog,
     Tlog,
     make_run_dir,
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
+from autopilot.runtime.run_logs import RunLogs
 from autopilot.runtime.serial_port import SerialLink
+from autopilot.runtime.signing_files import read_key, read_timestamp, write_key, write_timestamp
 from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
@@ -175,11 +192,14 @@ class Daemon:
         identity: what the GCS endpoint reports as the vehicle's version.
         autopilot: the core, loaded (`load_core`); the constructor does no I/O.
         store: the data directory the core was loaded from.
+        signing_key: the MAVLink 2 signing key read at boot (`signing_files.read_key`).
+        signing_timestamp: the saved signing timestamp (`signing_files.read_timestamp`).
     """
 
     def __init__(self, config: Config, clock: LoopClock, run_dir: Path,
                  identity: VehicleIdentity, autopilot: Autopilot,
-                 store: DataStore) -> None:
+                 store: DataStore, signing_key: bytes | None = None,
+                 signing_timestamp: int = 0) -> None:
         self._config = config
         self._clock = clock
         self._loop = asyncio.get_running_loop()
@@ -190,6 +210,9 @@ class Daemon:
         self.autopilot = autopilot
         self._persister = Persister(store, autopilot.params, autopilot,
                                     notify=autopilot.notify)
+        self._store = store
+        self._signing_key = signing_key
+        self._background: set[asyncio.Task[None]] = set()
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
@@ -200,8 +223,18 @@ class Daemon:
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
-        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now(),
-                                    model=autopilot.vehicle)
+        self.binlog = BinLog(run_dir / BINLOG_NAME,
+                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
+                             dataflash.Build(identity.sw_version, identity.git_hash))
+        max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
+        self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
+                                max_bytes, self._tell_operator)
+        self.endpoint = GcsEndpoint(
+            self.autopilot, identity, clock.now(), signing_key=signing_key,
+            signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s),
+            log_files=self.run_logs,
+            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3),
+            model=autopilot.vehicle)
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
@@ -209,10 +242,10 @@ class Daemon:
         self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
-        self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
+        self._params_version = autopilot.params.version()
         self.tlog = Tlog(run_dir / TLOG_NAME, clock.unix_offset_s)
         self._pm_log = BufferedLog(run_dir / PM_NAME)
-        self._flusher = LogFlusher([self.ticklog, self.tlog, self._pm_log])
+        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log], self._tell_operator)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -239,7 +272,8 @@ class Daemon:
 
     async def run(self) -> Outcome:
         """Run until a stop; returns how the boot ended."""
-        self.ticklog.open()
+        self.binlog.open_with(self.autopilot.params.values(), self._param_default)
+        await self.run_logs.scan()
         self.tlog.open()
         self._pm_log.open()
         try:
@@ -253,6 +287,7 @@ class Daemon:
                 pm_task = group.create_task(self._report_perf())
                 group.create_task(self._persister.run())
                 group.create_task(self._flusher.run())
+                group.create_task(self.run_logs.run())
                 await self._stop.wait()
                 if self.outcome is not Outcome.FAILED:
                     await self._hold_pistons()
@@ -261,13 +296,17 @@ class Daemon:
                 self._close_gcs()
                 self._cancel_timers()
                 self._write_perf(final=True)
+                if self._signing_key is not None:
+                    await self._save_signing_timestamp(
+                        self.endpoint.signing_timestamp(self._clock.now()))
                 self._persister.stop()
                 self._flusher.stop()
+                self.run_logs.stop()
         finally:
             self._close_gcs()
             self._cancel_timers()
             self._flusher.stop()
-            for log in (self.ticklog, self.tlog, self._pm_log):
+            for log in (self.binlog, self.tlog, self._pm_log):
                 log.close()
         logger.info("boot ended: %s", self.outcome.name)
         return self.outcome
@@ -326,7 +365,11 @@ class Daemon:
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
-                    self.ticklog.append_row(result.record.row())
+                    self.binlog.append_row(result.record.row())
+                    if self.autopilot.params.version() != self._params_version:
+                        self._params_version = self.autopilot.params.version()
+                        self.binlog.append_params(self.autopilot.params.values(),
+                                                  self._param_default)
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
@@ -341,6 +384,14 @@ class Daemon:
             logger.exception("the control path failed; stopping without HOLD "
                              "(the MCU watchdog surfaces the vehicle)")
             self.request_stop(Outcome.FAILED)
+
+    def _tell_operator(self, text: str, problem: bool) -> None:
+        """A STATUSTEXT from the runtime (logs): ERROR for a problem, INFO otherwise."""
+        self.autopilot.notify(StatusText(Severity.ERROR if problem else Severity.INFO, text))
+        self._pump_gcs()
+
+    def _param_default(self, name: str) -> float:
+        return self.autopilot.params.spec(name).default
 
     def _arm_mcu_timer(self) -> None:
         deadline = self._mcu.next_deadline()
@@ -402,6 +453,8 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        for text in self.endpoint.texts_sent():
+            self.binlog.append_text(text.text)
         self._gcs_faults.poll(self._clock.now())
         for report in self.endpoint.fault_reports() + self._gcs_faults.drain():
             self.gcs_errors += report.count
@@ -416,8 +469,13 @@ class Daemon:
             elif isinstance(event, StorageWriteRequested):
                 done = functools.partial(self._storage_written, event.token)
                 self._persister.request_write(event.params, event.mission, done)
+            elif isinstance(event, LogEraseRequested):
+                logger.info("log erase requested by a ground station")
+                self.run_logs.request_erase()
             elif isinstance(event, SystemTimeReceived):
                 logger.debug("ground station time %d us", event.unix_time_us)
+            else:
+                self._on_signing_event(event)
         if self._transports:
             deadline = self.endpoint.next_deadline()
             if self._gcs_timer is not None:
@@ -425,6 +483,31 @@ class Daemon:
                 self._gcs_timer = None
             if deadline is not None:
                 self._gcs_timer = self._loop.call_at(deadline, self._on_gcs_timer)
+
+    def _on_signing_event(self, event: SigningEvent) -> None:
+        if isinstance(event, SigningKeyChanged):
+            self._signing_key = event.key
+            try:
+                write_key(self._config.signing_key_path, event.key)
+            except OSError as err:
+                logger.error("signing key not saved in %s: %s", self._config.signing_key_path, err)
+                self.autopilot.notify(StatusText(Severity.ERROR,
+                                                 f"signing key not saved: {err.strerror}"))
+        elif isinstance(event, SigningTimestampDue):
+            task = self._loop.create_task(self._save_signing_timestamp(event.timestamp))
+            self._background.add(task)
+            task.add_done_callback(self._background.discard)
+        else:
+            logger.warning("MAVLink signing: refused packets from %d/%d on %s%s",
+                           event.partner.system_id, event.partner.component_id,
+                           event.partner.channel,
+                           f" and {event.others} other partners" if event.others else "")
+
+    async def _save_signing_timestamp(self, timestamp: int) -> None:
+        try:
+            await asyncio.to_thread(write_timestamp, self._store, timestamp)
+        except OSError as err:
+            logger.error("signing timestamp not saved: %s", err)
 
     def _storage_written(self, token: int, ok: bool) -> None:
         self.endpoint.finish_command(token, ok, self._clock.now())
@@ -467,6 +550,7 @@ def _log_fault(report: FaultReport) -> None:
 
 async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     """One boot: a log folder, the daemon, signal handlers for its lifetime."""
+    signing_key = read_key(config.signing_key_path)  # a bad key file: refused before anything
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
@@ -477,7 +561,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
         store = DataStore(config.data_dir)
-        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store)
+        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store,
+                        signing_key=signing_key, signing_timestamp=read_timestamp(store))
         # Everything loaded so far (the MAVLink dialects' thousands of classes, the core) lives
         # for the whole boot; a full collection walking it takes 8-12 ms, which showed as the
         # p99 of the frame-to-command latency. Freezing it leaves the collector only what the
@@ -506,6 +591,9 @@ async def run(config: Config) -> int:
         LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
     require_crc_check(ardupilotmega, reefglider_mcu)
+    # pymavlink logs every signed frame's fate ("new stream", "sig mismatch") at INFO, before
+    # it has checked the signature: anyone could fill the log. Refusals are counted instead.
+    logging.getLogger("pymavlink").setLevel(logging.WARNING)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)
