@@ -146,14 +146,6 @@ class MissionLimits:
     max_climb_rate_m_s: float = 1.0
     max_speed_m_s: float = 2.0
 
-    @classmethod
-    def from_params(cls, value: Callable[[str], float | None]) -> MissionLimits:
-        """The limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: default)."""
-        default = cls()
-        depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
-        return cls(max_depth_m=default.max_depth_m if depth is None else depth,
-                   max_angle_deg=default.max_angle_deg if angle is None else angle)
-
 
 @dataclass(frozen=True, slots=True)
 class ItemCheck:

@@ -10,6 +10,7 @@ rebuilds it only when the store's version moves, so a tick reads plain attribute
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from autopilot.core.arming import ArmingSettings
@@ -18,6 +19,7 @@ from autopilot.core.estimation import EstimatorConfig
 from autopilot.core.failsafe import Failsafe, FailsafeSettings
 from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
+from autopilot.core.mission_items import MissionLimits
 from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
 from autopilot.core.setpoints import Limits
@@ -144,6 +146,15 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
         attitude_time_s=value("FS_ATT_TIME"),
         gcs_timeout_s=value("FS_GCS_TIMEOUT"),
     )
+
+
+def mission_limits(value: Callable[[str], float | None]) -> MissionLimits:
+    """The upload limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: the default),
+    for the protocol and the runtime, which see the parameters through `ParamAccess`."""
+    default = MissionLimits()
+    depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
+    return MissionLimits(max_depth_m=default.max_depth_m if depth is None else depth,
+                         max_angle_deg=default.max_angle_deg if angle is None else angle)
 
 
 def param_problems(params: ParamStore) -> list[str]:

@@ -55,6 +55,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.core.api import VehicleApi
 from autopilot.core.mission_items import MissionLimits
+from autopilot.core.settings import mission_limits
 from autopilot.core.state import Mode, Severity, StatusText, VehicleStatus
 from autopilot.errors import LocalLinkError
 from autopilot.model.frames import quaternion_to_euler
@@ -369,7 +370,7 @@ class GcsEndpoint:
 
     def _limits(self) -> MissionLimits:
         params = self._vehicle.params
-        return MissionLimits.from_params(
+        return mission_limits(
             lambda name: params.value(name) if params.index_of(name) is not None else None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:

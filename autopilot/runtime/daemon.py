@@ -62,8 +62,9 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega
 
 from autopilot.core.autopilot import Autopilot, TickRecord
-from autopilot.core.mission_items import MissionLimits, check_mission
+from autopilot.core.mission_items import check_mission
 from autopilot.core.params import ParamStore, default_param_specs
+from autopilot.core.settings import mission_limits
 from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.dialect import reefglider_mcu
@@ -168,7 +169,7 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     items, messages = store.load_mission()
     notices += messages
     if items:
-        check = check_mission(items, MissionLimits.from_params(params.value))
+        check = check_mission(items, mission_limits(params.value))
         refusal = None if check.accepted else check.reason
         if refusal is None:
             decision = autopilot.replace_mission(items)

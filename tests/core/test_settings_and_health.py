@@ -6,9 +6,10 @@ import math
 
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.health import Freshness, McuLinkState, assess, fresh
-from autopilot.core.mission import EndAction
+from autopilot.core.mission_items import MissionLimits
+from autopilot.core.mission_types import EndAction
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore, default_param_specs
-from autopilot.core.settings import Settings, SettingsCache
+from autopilot.core.settings import Settings, SettingsCache, mission_limits
 from autopilot.model.vehicle import load_vehicle
 from tests.core.pieces import estimate
 
@@ -69,3 +70,8 @@ def test_the_mcu_link_is_up_from_a_frame_until_the_watchdog_says_otherwise() -> 
     link.lost()
     link.frame_arrived()
     assert link.up, "a frame is the link"
+
+
+def test_mission_upload_limits_come_from_the_parameters_or_the_defaults() -> None:
+    limits = mission_limits({"MAX_DEPTH": 5.0}.get)
+    assert (limits.max_depth_m, limits.max_angle_deg) == (5.0, MissionLimits().max_angle_deg)
