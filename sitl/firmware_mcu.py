@@ -194,14 +194,21 @@ class FirmwareMcu:
         return data
 
     def receive_data(self, data: bytes, now: float) -> None:
-        """Bytes from the daemon: onto the firmware's serial line (now: the firmware's own)."""
+        """Bytes from the daemon: onto the firmware's serial line (now: the firmware's own).
+
+        Raises:
+            FirmwareError: the firmware has not read its line for REPLY_TIMEOUT_S.
+        """
         del now
         view = memoryview(data)
         while view:
             try:
                 written = os.write(self._master, view)
             except BlockingIOError:
-                select.select([], [self._master], [], REPLY_TIMEOUT_S)
+                _, writable, _ = select.select([], [self._master], [], REPLY_TIMEOUT_S)
+                if not writable:
+                    raise FirmwareError("the host firmware stopped reading its serial line "
+                                        f"for {REPLY_TIMEOUT_S:g} s") from None
                 continue
             view = view[written:]
 
