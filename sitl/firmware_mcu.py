@@ -22,6 +22,7 @@ output (HOLD without feedback) stops the motors.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import math
 import os
 import select
@@ -57,7 +58,7 @@ class FirmwareError(RuntimeError):
 
 def _sources_newer_than(binary: Path) -> bool:
     built = binary.stat().st_mtime
-    sources = [*FIRMWARE_DIR.rglob("*.cpp"), *FIRMWARE_DIR.rglob("*.hpp"),
+    sources = [*(FIRMWARE_DIR / "core").iterdir(), *(FIRMWARE_DIR / "host").iterdir(),
                FIRMWARE_DIR / "CMakeLists.txt",
                ROOT / "autopilot" / "protocol" / "dialect" / "reefglider_mcu.xml"]
     return any(path.stat().st_mtime > built for path in sources)
@@ -79,6 +80,20 @@ def find_or_build_binary() -> Path:
     binary = BUILD_DIR / BINARY_NAME
     if binary.exists() and not _sources_newer_than(binary):
         return binary
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    with (BUILD_DIR / ".build-lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # runs started together build once, one at a time
+        if not binary.exists() or _sources_newer_than(binary):
+            _build()
+    return binary
+
+
+def _build() -> None:
+    """CMake's configure and build of the host firmware in BUILD_DIR.
+
+    Raises:
+        FirmwareError: cmake is missing or the build failed (its output given).
+    """
     cmake = shutil.which("cmake") or str(Path(sys.executable).parent / "cmake")
     steps = ([cmake, "-S", str(FIRMWARE_DIR), "-B", str(BUILD_DIR),
               f"-DPython3_EXECUTABLE={sys.executable}"],
@@ -92,7 +107,6 @@ def find_or_build_binary() -> Path:
         if done.returncode != 0:
             raise FirmwareError(f"building the host firmware failed ({' '.join(step)}):\n"
                                 f"{done.stdout}{done.stderr}")
-    return binary
 
 
 class FirmwareMcu:
