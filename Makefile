@@ -27,8 +27,20 @@ lint: $(VENV)/.installed-test
 typecheck: $(VENV)/.installed-test
 	$(BIN)/mypy autopilot sitl
 
+# MAVSDK 4.1's C++ core can die by a signal in its telemetry callback thread under heavy load,
+# which would take the whole pytest process with it: its suite runs in a process of its own, run
+# once more only when that process was killed by a signal (a failed assertion is a failure).
+MAVSDK_SUITE := tests/clients/test_mavsdk.py
+
 pytest: $(VENV)/.installed-test
+ifeq ($(PYTEST_ARGS),)
+	$(BIN)/python -m pytest --ignore=$(MAVSDK_SUITE)
+	$(BIN)/python -m pytest $(MAVSDK_SUITE) || { status=$$?; test $$status -gt 128 && \
+	  echo "MAVSDK suite killed by signal $$((status - 128)): running it once more" && \
+	  $(BIN)/python -m pytest $(MAVSDK_SUITE); }
+else
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+endif
 
 # The firmware's host build (core, host firmware for `reefglider-sitl --mcu firmware`, unit
 # tests) with the cmake of the test extra; then the Cortex-M7 cross-compile where
