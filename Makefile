@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: sim test lint typecheck pytest bench clean
+.PHONY: sim test lint typecheck pytest bench soak clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,11 @@ pytest: $(VENV)/.installed-test
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 test: lint typecheck pytest
+
+# Issue 14 item 7: 24 h of vehicle time in lockstep, a ground station connected, a mission
+# repeating (SOAK_ARGS=--minutes 10 for a short one).
+soak: $(VENV)/.installed-test
+	$(BIN)/python bench/soak.py $(or $(SOAK_ARGS),--hours 24)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .pytest_cache .ruff_cache

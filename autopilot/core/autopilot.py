@@ -10,8 +10,13 @@ the frame's MCU time; nothing here reads a clock. docs/architecture.md walks one
 
 A tick: estimate -> health -> failsafes (each acts once: warn, hold depth or surface) -> the
 mission's targets in AUTO -> the mode's command (`closed_loop.mode_command`) -> the minimum-move
-filter -> `PistonCommand`, and a `TickRecord` of everything that went into it. Disarmed, or once
-the runtime has asked for the shutdown HOLD (`request_hold`), the pistons HOLD where they are.
+filter -> `PistonCommand`, and a `TickRecord` of everything that went into it. Each frame first
+goes through the hardware checks (`hardware_checks`): vehicle time stays continuous across an
+MCU reboot, which is reported, and a stuck sensor or a piston that does not follow becomes part
+of the health. Disarmed, every piston is commanded out with no flag, so the vehicle floats
+(DISARM_FLOAT 1; 0 HOLDs them for the bench), and disarming under water is refused unless forced
+(docs/safety.md); once the runtime has asked for the shutdown HOLD (`request_hold`), the pistons
+HOLD where they are.
 Modes are entered here only (`_enter_mode`: targets to the measured depth, level, the controller
 restarted, the hover latch opened, an active mission dropped unless kept for a pause, resume or
 start); the mission supervisor and the failsafes return what should happen and this facade
@@ -29,6 +34,7 @@ from autopilot.core.closed_loop import MAX_CONTROL_DT_S, ClosedLoop, mode_comman
 from autopilot.core.control import ControlOutput
 from autopilot.core.estimation import Estimate, EstimatorState, estimate_step, recapture_surface
 from autopilot.core.failsafe import FailsafeMonitor, failsafe_inputs, response_mode
+from autopilot.core.hardware_checks import HardwareChecks
 from autopilot.core.health import Health, McuLinkState, assess
 from autopilot.core.hover import HoverLatch
 from autopilot.core.mission import EndAction
@@ -61,6 +67,7 @@ class Autopilot:
         self._frame: SensorFrame | None = None
         self._link = McuLinkState()
         self._failsafes = FailsafeMonitor()
+        self._hardware = HardwareChecks()
         self._mode = Mode.MANUAL
         self._armed = False
         self._hold_requested = False
@@ -79,6 +86,9 @@ class Autopilot:
         """One control step: the command answering `frame` (same tick) and the tick's record;
         the frame's time is the vehicle time."""
         settings = self._settings.current()
+        frame, reboot = self._hardware.rebase(frame)
+        if reboot is not None:
+            self._messages.append(StatusText(Severity.WARNING, reboot.describe()))
         previous = self._estimator.estimate
         self._frame = frame
         self._link.frame_arrived()
@@ -93,13 +103,18 @@ class Autopilot:
         if not 0.0 <= dt_s <= MAX_CONTROL_DT_S:
             dt_s = 0.0
             self._control.restart()
+        self._hardware.update(estimate.t_s, frame, last, stuck_s=settings.stuck_s,
+                              follow=settings.follow)
         self._judge_failsafes(settings)
         if self._armed and self._mode is Mode.AUTO:
             self._mission_step(settings, estimate, dt_s)
         output: ControlOutput | None = None
-        if not self._armed or self._hold_requested:
+        if self._hold_requested or not (self._armed or settings.disarm_float):
             wanted = self._actuation.hold_mm(estimate, settings.water_density_kg_m3)
             flags = CommandFlags.HOLD
+        elif not self._armed:
+            wanted = self._actuation.upper_mm.copy()  # disarmed, it floats
+            flags = CommandFlags.NONE
         else:
             flags = CommandFlags.ARMED
             wanted, output = mode_command(
@@ -126,13 +141,16 @@ class Autopilot:
     # ----------------------------------------------------------------- health and failsafes
 
     def _health(self) -> Health:
-        return assess(self._estimator.estimate, self._link.up, self._settings.current().freshness)
+        return assess(self._estimator.estimate, self._link.up, self._settings.current().freshness,
+                      self._hardware.findings())
 
     def _judge_failsafes(self, settings: Settings) -> None:
         inputs = failsafe_inputs(self._estimator.estimate, self._frame, armed=self._armed,
                                  mode=self._mode, health=self._health(),
                                  gcs_heartbeat_t_s=self._gcs_heartbeat_t_s)
-        for event in self._failsafes.update(inputs, settings.failsafes):
+        events = self._failsafes.update(inputs, settings.failsafes)
+        self._messages.extend(self._failsafes.repeats(inputs.t_s, settings.failsafes))
+        for event in events:
             self._messages.append(event.message)
             if not event.triggered or not self._armed:
                 continue
@@ -172,8 +190,8 @@ class Autopilot:
 
     def _check_mode(self, mode: Mode) -> Decision:
         health = self._health()
-        return check_transition(self._mode, mode, imu_healthy=health.imu_fresh,
-                                depth_healthy=health.depth_fresh)
+        return check_transition(self._mode, mode, imu_healthy=health.imu_usable,
+                                depth_healthy=health.depth_usable)
 
     def _enter_mode(self, mode: Mode, keep_mission: bool = False) -> None:
         """Change mode: targets to the measured depth, level; the controller restarted; the
@@ -254,8 +272,13 @@ class Autopilot:
 
     def request_arm(self, arm: bool, force: bool) -> Decision:
         """Arm (after the pre-arm checks unless forced) or disarm; refused with the first
-        failed check (each failure also goes out as a "PreArm: ..." STATUSTEXT)."""
+        failed check (each failure also goes out as a "PreArm: ..." STATUSTEXT). Disarming is
+        refused under water or with the depth unknown unless forced (docs/safety.md)."""
         if not arm:
+            refusal = None if force or not self._armed else self._disarm_refusal()
+            if refusal is not None:
+                self._messages.append(StatusText(Severity.WARNING, refusal))
+                return Decision(False, refusal)
             if self._armed:
                 self._armed = False
                 self._messages.append(StatusText(Severity.INFO, "Disarmed"))
@@ -284,6 +307,16 @@ class Autopilot:
         self._control.restart()
         self._messages.append(StatusText(Severity.INFO, "Armed"))
         return Decision(True)
+
+    def _disarm_refusal(self) -> str | None:
+        """Why disarming now is refused, or None. Disarmed, no failsafe acts any more: under
+        water the way up is SURFACE, which keeps them watching."""
+        estimate = self._estimator.estimate
+        if estimate is None or not self._health().depth_usable:
+            return "Disarm refused: depth unknown; SURFACE or force"
+        if estimate.depth_m > self._settings.current().surface_depth_m:
+            return f"Disarm refused: {estimate.depth_m:.1f} m deep; SURFACE or force"
+        return None
 
     def request_mode(self, mode: Mode) -> Decision:
         """Change mode through the mode table; refused with the table's reason (also sent as a

@@ -21,6 +21,16 @@ listed in `active()` and in `bits()`. Disabling a failsafe (action 0) while it i
 | ATTITUDE | roll or pitch beyond FS_ATT_ANGLE for FS_ATT_TIME | FS_ATT_* |
 | GCS | armed in MANUAL or STABILIZE and no GCS heartbeat for FS_GCS_TIMEOUT (never before the
   first heartbeat); clears when heartbeats return | FS_GCS_* |
+| DEPTH_STUCK | the Bar30 repeats every channel bit for bit for FS_STUCK_TIME
+  (`core.hardware_checks`, through the health) | FS_DEPTH_ENABLE, FS_STUCK_TIME |
+| IMU_STUCK | the BNO055 repeats every channel bit for bit for FS_STUCK_TIME | FS_IMU_ENABLE |
+| PISTON | a driven piston does not follow its command for FS_PSTN_TIME; the message names it
+  | FS_PSTN_ENABLE, FS_PSTN_TIME |
+| MAX_DEPTH_WARN | depth beyond FS_MAXD_WARN for FS_MAXD_TIME; warns only (off with FS_MAXD_WARN
+  0 or FS_MAXD_ENABLE 0) | FS_MAXD_WARN |
+
+While a failsafe is active its trigger message is repeated every FS_REPEAT_S (`repeats`), as
+ArduSub repeats its failsafe warnings; docs/safety.md gives the reasons for every choice.
 """
 
 from __future__ import annotations
@@ -30,11 +40,12 @@ import math
 from dataclasses import dataclass
 
 from autopilot.core.estimation import Estimate
+from autopilot.core.failsafe_repeat import RepeatPolicy
 from autopilot.core.health import Health
 from autopilot.core.modes import TRAITS
 from autopilot.core.params import FailsafeAction
 from autopilot.core.state import Mode, Severity, StatusText
-from autopilot.link_contract import SensorFrame
+from autopilot.link_contract import PISTON_NAMES, SensorFrame
 
 
 class Failsafe(enum.IntEnum):
@@ -49,6 +60,14 @@ class Failsafe(enum.IntEnum):
     MAX_DEPTH = 6
     ATTITUDE = 7
     GCS = 8
+    DEPTH_STUCK = 9
+    IMU_STUCK = 10
+    PISTON = 11
+    MAX_DEPTH_WARN = 12
+
+
+WARN_ONLY: frozenset[Failsafe] = frozenset({Failsafe.MAX_DEPTH_WARN})
+"""Failsafes whose action is at most WARN, whatever their parameter says."""
 
 
 _CAUSE_TEXT: dict[Failsafe, str] = {
@@ -61,6 +80,10 @@ _CAUSE_TEXT: dict[Failsafe, str] = {
     Failsafe.MAX_DEPTH: "max depth exceeded",
     Failsafe.ATTITUDE: "attitude beyond limit",
     Failsafe.GCS: "GCS heartbeat lost",
+    Failsafe.DEPTH_STUCK: "depth sensor stuck",
+    Failsafe.IMU_STUCK: "IMU stuck",
+    Failsafe.PISTON: "piston not following",
+    Failsafe.MAX_DEPTH_WARN: "warning depth exceeded",
 }
 
 _ACTION_TEXT: dict[FailsafeAction, str] = {
@@ -84,6 +107,8 @@ class FailsafeSettings:
         attitude_limit_rad: FS_ATT_ANGLE.
         attitude_time_s: FS_ATT_TIME.
         gcs_timeout_s: FS_GCS_TIMEOUT.
+        max_depth_warn_m: FS_MAXD_WARN (0: no warning level).
+        repeat_s: FS_REPEAT_S, an active failsafe's message period (0: once).
     """
 
     actions: dict[Failsafe, FailsafeAction]
@@ -95,6 +120,8 @@ class FailsafeSettings:
     attitude_limit_rad: float
     attitude_time_s: float
     gcs_timeout_s: float
+    max_depth_warn_m: float = 0.0
+    repeat_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -171,6 +198,8 @@ class FailsafeMonitor:
     def __init__(self) -> None:
         self._active: set[Failsafe] = set()
         self._changed_since_s: dict[Failsafe, float] = {}
+        self._trigger_text: dict[Failsafe, StatusText] = {}
+        self._repeat: RepeatPolicy[Failsafe] = RepeatPolicy()
 
     def active(self) -> tuple[Failsafe, ...]:
         """The active failsafes in enum order."""
@@ -206,21 +235,38 @@ class FailsafeMonitor:
             self._changed_since_s.pop(failsafe, None)
             if cause:
                 self._active.add(failsafe)
-                events.append(self._triggered(failsafe, action, inputs.armed))
+                event = self._triggered(failsafe, action, inputs)
+                self._trigger_text[failsafe] = event.message
+                self._repeat.sent(failsafe, inputs.t_s)
+                events.append(event)
             else:
                 self._active.discard(failsafe)
+                self._trigger_text.pop(failsafe, None)
+                self._repeat.cleared(failsafe)
                 text = f"Failsafe cleared: {_CAUSE_TEXT[failsafe]}"
                 events.append(FailsafeEvent(failsafe, False, action,
                                             StatusText(Severity.INFO, text)))
         return events
 
+    def repeats(self, t_s: float, settings: FailsafeSettings) -> list[StatusText]:
+        """The trigger messages of the active failsafes due again at `t_s` (s): every
+        FS_REPEAT_S since each last went out (none when it is 0)."""
+        return [self._trigger_text[f] for f in self._repeat.due(t_s, settings.repeat_s)
+                if f in self._trigger_text]
+
     @staticmethod
-    def _triggered(failsafe: Failsafe, action: FailsafeAction, armed: bool) -> FailsafeEvent:
+    def _triggered(failsafe: Failsafe, action: FailsafeAction,
+                   inputs: FailsafeInputs) -> FailsafeEvent:
+        armed = inputs.armed
         if not armed:
             action = FailsafeAction.WARN
         what = _ACTION_TEXT[action] if armed else "disarmed"
         severity = Severity.WARNING if action is FailsafeAction.WARN else Severity.CRITICAL
-        text = StatusText(severity, f"Failsafe: {_CAUSE_TEXT[failsafe]}, {what}")
+        cause = _CAUSE_TEXT[failsafe]
+        stuck = inputs.health.hardware.pistons_stuck
+        if failsafe is Failsafe.PISTON and stuck:
+            cause = f"piston {', '.join(PISTON_NAMES[i] for i in stuck)} not following"
+        text = StatusText(severity, f"Failsafe: {cause}, {what}")
         return FailsafeEvent(failsafe, True, action, text)
 
     def _cause(
@@ -242,6 +288,16 @@ class FailsafeMonitor:
             return low, settings.battery_timer_s
         if failsafe is Failsafe.MAX_DEPTH:
             return inputs.depth_m > settings.max_depth_m, settings.max_depth_time_s
+        if failsafe is Failsafe.MAX_DEPTH_WARN:
+            warn_m = settings.max_depth_warn_m
+            return warn_m > 0.0 and inputs.depth_m > warn_m, settings.max_depth_time_s
+        hardware = inputs.health.hardware
+        if failsafe is Failsafe.DEPTH_STUCK:
+            return hardware.depth_stuck, 0.0
+        if failsafe is Failsafe.IMU_STUCK:
+            return hardware.imu_stuck, 0.0
+        if failsafe is Failsafe.PISTON:
+            return bool(hardware.pistons_stuck), 0.0
         if failsafe is Failsafe.ATTITUDE:
             tilted = max(abs(inputs.roll_rad), abs(inputs.pitch_rad)) > settings.attitude_limit_rad
             if not inputs.imu_valid:

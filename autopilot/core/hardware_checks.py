@@ -37,7 +37,6 @@ Theory of operation.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from autopilot.link_contract import (
@@ -68,9 +67,8 @@ class McuReboot:
     vehicle_time_s: float
 
     def describe(self) -> str:
-        """One line for the operator."""
-        return (f"MCU rebooted: tick {self.last_tick} -> {self.tick}, MCU time "
-                f"{self.last_mcu_time_s:.1f} s -> 0; watchdog reset, link resumed")
+        """One line for the operator (one STATUSTEXT)."""
+        return f"MCU rebooted (tick {self.last_tick} -> {self.tick}), resumed"
 
 
 class McuClock:
@@ -252,14 +250,47 @@ class PistonFollowDetector:
             self._stuck[index] = True
 
 
-def no_follow_text(stuck: Sequence[int], measured_mm: Sequence[float]) -> str:
-    """The operator's words for pistons that do not follow, e.g. "piston BL not following
-    (at 50 mm)".
+@dataclass(frozen=True, slots=True)
+class HardwareFindings:
+    """What the checks found at the latest frame (part of `core.health.Health`).
 
-    Args:
-        stuck: the pistons' indices.
-        measured_mm: the measured positions of all four (mm).
+    Attributes:
+        depth_stuck: the Bar30 is judged stuck.
+        imu_stuck: the BNO055 is judged stuck.
+        pistons_stuck: the pistons (0..3, FL BL BR FR) judged not to follow their command.
     """
-    label = "piston" if len(stuck) == 1 else "pistons"
-    where = ", ".join(f"{PISTON_NAMES[i]} at {measured_mm[i]:.0f} mm" for i in stuck)
-    return f"{label} {', '.join(PISTON_NAMES[i] for i in stuck)} not following ({where})"
+
+    depth_stuck: bool = False
+    imu_stuck: bool = False
+    pistons_stuck: tuple[int, ...] = ()
+
+
+NO_FINDINGS = HardwareFindings()
+
+
+class HardwareChecks:
+    """Every check of this module on one vehicle's frames: `rebase` each frame as it arrives,
+    `update` once its estimate exists, `findings` for the health of now."""
+
+    def __init__(self) -> None:
+        self.clock = McuClock()
+        self._depth = StuckDetector("depth sensor")
+        self._imu = StuckDetector("IMU")
+        self._pistons = PistonFollowDetector()
+
+    def rebase(self, frame: SensorFrame) -> tuple[SensorFrame, McuReboot | None]:
+        """The frame on the vehicle's continuous clock, and the MCU reboot it shows."""
+        return self.clock.rebase(frame)
+
+    def update(self, t_s: float, frame: SensorFrame, command: PistonCommand | None, *,
+               stuck_s: float, follow: FollowConfig) -> HardwareFindings:
+        """Judge one frame (vehicle time `t_s`, s) against the command in force while it was
+        sampled; `stuck_s` is FS_STUCK_TIME (0: off)."""
+        self._depth.update(t_s, frame.tick, pressure_channels(frame), stuck_s)
+        self._imu.update(t_s, frame.tick, imu_channels(frame), stuck_s)
+        self._pistons.update(t_s, frame, command, follow)
+        return self.findings()
+
+    def findings(self) -> HardwareFindings:
+        """The findings as of the latest frame."""
+        return HardwareFindings(self._depth.stuck, self._imu.stuck, self._pistons.stuck())

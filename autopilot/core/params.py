@@ -8,7 +8,8 @@ does no I/O, it only validates what `load()` is handed.
 
 Failsafe actions share one encoding in every `FS_*_ENABLE` and `BATT_FS_*_ACT` parameter:
 0 disabled, 1 warn, 2 hold depth (ALT_HOLD), 3 surface. ArduSub's "disarm" action is left out on
-purpose: a disarmed buoyancy vehicle freezes its pistons wherever they are, which is not safe.
+purpose: disarming stops the failsafes from acting, and surfacing is what a buoyancy vehicle
+should do instead (docs/safety.md).
 
 Water density is `WATER_DENSITY` in kg/m^3 (997 fresh, 1025 salt) rather than ArduSub's
 dimensionless `BARO_SPEC_GRAV`, because the vehicle model's hydrostatics take rho directly.
@@ -294,7 +295,19 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
         _action("BATT_FS_CRT_ACT", FailsafeAction.SURFACE, "critical battery"),
         _real("MAX_DEPTH", 10.0, 0.5, 12.0, "m", "deepest allowed depth (hull rated ~12 m)"),
         _action("FS_MAXD_ENABLE", FailsafeAction.SURFACE, "maximum depth exceeded"),
-        _real("FS_MAXD_TIME", 1.0, 0.0, 60.0, "s", "deeper than MAX_DEPTH this long to act"),
+        _real("FS_MAXD_TIME", 2.0, 0.0, 60.0, "s",
+              "deeper than FS_MAXD_WARN or MAX_DEPTH this long to warn or act"),
+        _real("FS_MAXD_WARN", 8.0, 0.0, 12.0, "m",
+              "warning depth, said before MAX_DEPTH acts (0: no warning)"),
+        _real("FS_STUCK_TIME", 2.0, 0.0, 60.0, "s",
+              "a sensor repeating every channel bit for bit this long is stuck (0: off)"),
+        _action("FS_PSTN_ENABLE", FailsafeAction.SURFACE, "a piston not following its command"),
+        _real("FS_PSTN_TIME", 5.0, 0.0, 60.0, "s",
+              "a driven piston not 1 mm closer to its target in this long is stuck (0: off)"),
+        _real("FS_REPEAT_S", 20.0, 0.0, 600.0, "s",
+              "an active failsafe's message is sent again this often (0: once)"),
+        _int("DISARM_FLOAT", 1, 0, 1, "",
+             "disarmed: 1 every piston out (floats), 0 held where it is (bench work)"),
         _action("FS_ATT_ENABLE", FailsafeAction.SURFACE, "attitude beyond FS_ATT_ANGLE"),
         _real("FS_ATT_ANGLE", 45.0, 5.0, 90.0, "deg", "roll or pitch beyond this is abnormal"),
         _real("FS_ATT_TIME", 5.0, 0.0, 120.0, "s", "beyond FS_ATT_ANGLE this long to act"),

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from autopilot.core.arming import ArmingSettings
 from autopilot.core.control import PidGains
 from autopilot.core.estimation import EstimatorConfig
-from autopilot.core.failsafe import Failsafe, FailsafeSettings
+from autopilot.core.failsafe import WARN_ONLY, Failsafe, FailsafeSettings
+from autopilot.core.hardware_checks import FollowConfig
 from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
 from autopilot.core.mission import EndAction, MissionConfig
@@ -34,6 +35,10 @@ ACTION_PARAM: dict[Failsafe, str] = {  # the parameter holding each failsafe's a
     Failsafe.MAX_DEPTH: "FS_MAXD_ENABLE",
     Failsafe.ATTITUDE: "FS_ATT_ENABLE",
     Failsafe.GCS: "FS_GCS_ENABLE",
+    Failsafe.DEPTH_STUCK: "FS_DEPTH_ENABLE",
+    Failsafe.IMU_STUCK: "FS_IMU_ENABLE",
+    Failsafe.PISTON: "FS_PSTN_ENABLE",
+    Failsafe.MAX_DEPTH_WARN: "FS_MAXD_ENABLE",  # at most WARN (WARN_ONLY)
 }
 
 
@@ -50,6 +55,9 @@ class Settings:
         piston_deadband_mm: PSTN_DEADBAND, the minimum-move filter's band.
         battery_empty_v: BATT_CRT_VOLT, 0 % of the battery's charge.
         battery_full_v: BATT_FULL_VOLT, 100 %.
+        stuck_s: FS_STUCK_TIME, how long a sensor repeating bit for bit is stuck (0: off).
+        follow: FS_PSTN_TIME in the piston-follow check's thresholds.
+        disarm_float: DISARM_FLOAT, disarmed every piston goes out (else HOLD).
     """
 
     version: int
@@ -68,6 +76,9 @@ class Settings:
     piston_deadband_mm: float
     battery_empty_v: float
     battery_full_v: float
+    stuck_s: float
+    follow: FollowConfig
+    disarm_float: bool
 
     @classmethod
     def build(cls, params: ParamStore, vehicle: VehicleModel) -> Settings:
@@ -127,6 +138,9 @@ class Settings:
             ),
             battery_empty_v=value("BATT_CRT_VOLT"),
             battery_full_v=value("BATT_FULL_VOLT"),
+            stuck_s=value("FS_STUCK_TIME"),
+            follow=FollowConfig(window_s=value("FS_PSTN_TIME")),
+            disarm_float=value("DISARM_FLOAT") >= 1,
         )
 
 
@@ -134,7 +148,7 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
     """The failsafes' part of the settings."""
     value = params.value
     return FailsafeSettings(
-        actions={f: FailsafeAction(int(value(name))) for f, name in ACTION_PARAM.items()},
+        actions={f: _action(f, value(name)) for f, name in ACTION_PARAM.items()},
         battery_low_v=value("BATT_LOW_VOLT"),
         battery_critical_v=value("BATT_CRT_VOLT"),
         battery_timer_s=value("BATT_LOW_TIMER"),
@@ -143,7 +157,14 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
         attitude_limit_rad=math.radians(value("FS_ATT_ANGLE")),
         attitude_time_s=value("FS_ATT_TIME"),
         gcs_timeout_s=value("FS_GCS_TIMEOUT"),
+        max_depth_warn_m=value("FS_MAXD_WARN"),
+        repeat_s=value("FS_REPEAT_S"),
     )
+
+
+def _action(failsafe: Failsafe, value: float) -> FailsafeAction:
+    action = FailsafeAction(int(value))
+    return min(action, FailsafeAction.WARN) if failsafe in WARN_ONLY else action
 
 
 def param_problems(params: ParamStore) -> list[str]:

@@ -67,11 +67,13 @@ from autopilot.protocol.mavlink_codec import MavlinkCodec
 
 logger = logging.getLogger(__name__)
 
-_LOG_LEVEL = {Severity.EMERGENCY: logging.ERROR, Severity.ALERT: logging.ERROR,
-              Severity.CRITICAL: logging.ERROR, Severity.ERROR: logging.ERROR,
+_LOG_LEVEL = {Severity.EMERGENCY: logging.WARNING, Severity.ALERT: logging.WARNING,
+              Severity.CRITICAL: logging.WARNING, Severity.ERROR: logging.WARNING,
               Severity.WARNING: logging.WARNING}
 """How an operator message is logged (every one is, so that the daemon's log has each failsafe's
-trigger, repeats and clear); NOTICE and below are INFO."""
+trigger, repeats and clear): WARNING and worse as WARNING, the rest INFO. None is an ERROR line:
+those are kept for the software's own faults, so "no ERROR in daemon.log" keeps its meaning even
+while a failsafe or a refused arm is being reported."""
 
 __all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
 

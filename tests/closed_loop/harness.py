@@ -62,6 +62,10 @@ class Loop:
     ) -> None:
         model = load_vehicle()
         self.params = ParamStore(default_param_specs())
+        # The rig boots its vehicle at rest, often under water, and arms it later; a disarmed
+        # vehicle floats (DISARM_FLOAT 1, docs/safety.md), which would move it before the test
+        # begins, so the rig's vehicle holds its pistons until armed unless a test says else.
+        self.params.set("DISARM_FLOAT", 0)
         for name, value in (params or {}).items():
             self.params.set(name, value)
         self.mcu = SimulatedMcu(

@@ -29,21 +29,32 @@ def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float = 0.0) -> 
 
 def frame(tick: int, depth_m: float = 0.0, roll_rad: float = 0.0, pitch_rad: float = 0.0,
           **overrides: object) -> SensorFrame:
-    """A healthy frame at `tick` (20 ms apart) for a vehicle at `depth_m`, level unless told."""
+    """A healthy frame at `tick` (20 ms apart) for a vehicle at `depth_m`, level unless told.
+
+    Live sensors are noisy, and the stuck-sensor check knows it: the temperature and the yaw
+    rate dither by one step from tick to tick (which nothing the core controls depends on), so
+    that the frames of a still vehicle are not those of a frozen Bar30 or BNO055."""
+    dither = tick % 2
     base = SensorFrame(
         tick=tick, mcu_time_us=tick * TICK_US, quat_wxyz=quat_from_euler(roll_rad, pitch_rad),
-        rate_body_rad_s=(0.0, 0.0, 0.0), imu_calib=ImuCalibration(3, 3, 3, 3),
-        pressure_pa=SURFACE_PA + RHO * GRAVITY_M_S2 * depth_m, temperature_c=20.0,
+        rate_body_rad_s=(0.0, 0.0, 1e-6 * dither), imu_calib=ImuCalibration(3, 3, 3, 3),
+        pressure_pa=SURFACE_PA + RHO * GRAVITY_M_S2 * depth_m, temperature_c=20.0 + 0.01 * dither,
         piston_mm=(50.0, 50.0, 50.0, 50.0), battery_v=12.0, leak=False, status=McuStatus.NONE,
     )
     return dataclasses.replace(base, **overrides)  # type: ignore[arg-type]
 
 
 class Rig:
-    """An Autopilot fed frames on a simulated 50 Hz clock."""
+    """An Autopilot fed frames on a simulated 50 Hz clock.
+
+    Its pistons never move (`piston_mm` is whatever the test gives), which the piston-follow
+    check would rightly call jammed, so that check is off here (FS_PSTN_TIME 0);
+    tests/core/test_hardware_checks.py and the closed-loop fault tests cover it.
+    """
 
     def __init__(self, params: ParamStore | None = None) -> None:
         self.params = params or ParamStore(default_param_specs())
+        self.params.set("FS_PSTN_TIME", 0.0)
         self.autopilot = Autopilot(load_vehicle(), self.params)
         self.tick = 0
         self.depth_m = 0.0

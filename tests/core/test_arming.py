@@ -110,8 +110,9 @@ def test_force_and_arming_check_zero_skip_the_checks() -> None:
     assert rig.autopilot.request_arm(True, False).accepted
 
 
-def test_disarmed_pistons_hold_where_they_are() -> None:
+def test_disarmed_on_the_bench_pistons_hold_where_they_are() -> None:
     rig = Rig()
+    rig.params.set("DISARM_FLOAT", 0)  # bench work; in the water, disarmed floats
     result = rig.run(0.2, piston_mm=(12.0, 34.0, 56.0, 78.0))
     assert result.command.flags == CommandFlags.HOLD
     assert result.command.target_mm == (12.0, 34.0, 56.0, 78.0)
@@ -134,6 +135,7 @@ def test_disarmed_pistons_hold_where_they_are() -> None:
 def test_unmeasured_pistons_are_modelled_at_actuator_speed() -> None:
     nan4 = (math.nan,) * 4
     rig = Rig()
+    rig.params.set("DISARM_FLOAT", 0)  # the estimate starts at the trim, held
     rig.run(0.2, piston_mm=nan4)
     rig.autopilot.request_arm(True, False)
     rig.autopilot.request_mode(Mode.SURFACE)
@@ -146,6 +148,7 @@ def test_unmeasured_pistons_are_modelled_at_actuator_speed() -> None:
 
 def test_hold_commands_stay_within_the_stroke_when_a_pot_reads_past_an_end_stop() -> None:
     rig = Rig()
+    rig.params.set("DISARM_FLOAT", 0)
     result = rig.run(0.2, piston_mm=(100.1, -0.2, 50.0, 100.4))
     assert result.command.flags == CommandFlags.HOLD
     assert result.command.target_mm == (100.0, 0.0, 50.0, 100.0)

@@ -255,7 +255,7 @@ def test_a_failsafe_during_a_pause_ends_the_mission() -> None:
 def test_disarming_ends_the_mission() -> None:
     rig = armed_with(depth_m=1.2)
     assert rig.autopilot.start_mission(1, 0).accepted
-    assert rig.autopilot.request_arm(False, False).accepted
+    assert rig.autopilot.request_arm(False, True).accepted  # forced: it is under water
     status = rig.autopilot.status()
     assert status.mode is Mode.ALT_HOLD and not status.armed
     assert "Mission stopped at item 1" in rig.texts()

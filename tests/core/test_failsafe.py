@@ -122,6 +122,7 @@ def test_critical_battery_surfaces() -> None:
 
 def test_max_depth_surfaces() -> None:
     rig = Rig()
+    rig.params.set("FS_MAXD_WARN", 0.0)  # the critical level alone
     rig.armed_in(Mode.ALT_HOLD, depth_m=9.9)
     for _ in range(30):  # 0.5 m/s, plausible
         rig.depth_m += 0.01
@@ -149,6 +150,7 @@ def _inputs(t_s: float, **changes: object) -> FailsafeInputs:
 def test_delayed_cause_must_persist_to_trigger_and_be_absent_to_clear() -> None:
     params = ParamStore(default_param_specs())
     params.set("FS_MAXD_TIME", 2.0)
+    params.set("FS_MAXD_WARN", 0.0)
     settings = failsafe_settings(params)
     monitor = FailsafeMonitor()
     assert monitor.update(_inputs(0.0, depth_m=10.5), settings) == []

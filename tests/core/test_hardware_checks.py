@@ -16,7 +16,6 @@ from autopilot.core.hardware_checks import (
     PistonFollowDetector,
     StuckDetector,
     imu_channels,
-    no_follow_text,
     pressure_channels,
 )
 from autopilot.link_contract import (
@@ -61,7 +60,7 @@ def test_vehicle_time_runs_on_across_an_mcu_reboot_and_the_reboot_is_reported_on
     assert len(reboots) == 1 and clock.reboots == 1
     assert (reboots[0].last_tick, reboots[0].tick) == (2999, 0)
     assert reboots[0].vehicle_time_s == pytest.approx(60.0)
-    assert "MCU rebooted: tick 2999 -> 0" in reboots[0].describe()
+    assert reboots[0].describe() == "MCU rebooted (tick 2999 -> 0), resumed"
 
 
 def test_a_reboot_seen_only_in_the_mcu_time_counts_too() -> None:
@@ -147,7 +146,6 @@ def test_a_jammed_piston_is_named_within_the_window_and_free_ones_are_not() -> N
             stuck_at = t_s
     assert detector.stuck() == (1,) and detector.names() == "BL"
     assert stuck_at == pytest.approx(5.0)
-    assert no_follow_text((1,), (80.0, 50.0, 80.0, 80.0)) == "piston BL not following (BL at 50 mm)"
 
 
 def test_a_piston_that_moves_again_clears_and_hold_or_watchdog_is_not_judged() -> None:

@@ -164,7 +164,7 @@ def test_arm_alt_hold_and_depth_are_answered(vehicle: SitlVehicle) -> None:
             link_lost = vehicle.observer.received(is_link_notice, since=mark)
             assert link_lost and attempt < FLY_ATTEMPTS, (
                 f"attempt {attempt}: {failed[0].args[3:]}: {failed[0].stdout}{failed[0].stderr}")
-            gcs(vehicle, "disarm")
+            gcs(vehicle, "disarm", "--force")  # it may be under water
         arm, mode, depth = (run.stdout for run in runs)
         assert arm == ("vehicle answered MAV_CMD_COMPONENT_ARM_DISARM: MAV_RESULT_ACCEPTED\n"
                        "HEARTBEAT shows armed\n")
@@ -175,7 +175,7 @@ def test_arm_alt_hold_and_depth_are_answered(vehicle: SitlVehicle) -> None:
                          TOOL_TIMEOUT_S, "HEARTBEAT in ALT_HOLD", since=mark)
         vehicle.wait_for(_target_depth(0.3), TOOL_TIMEOUT_S, "target depth 0.3 m", since=mark)
     finally:
-        gcs(vehicle, "disarm")
+        gcs(vehicle, "disarm", "--force")  # it may be under water
 
 
 def _png_size(path: Path) -> tuple[int, int]:

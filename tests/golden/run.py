@@ -8,7 +8,8 @@
 - 11 s GUIDED, depth 0.30 m and pitch -5 deg;
 - 15 s a four-item mission in AUTO (`MISSION`: a depth change, a hold, a pitch leg diving at
   2 cm/s, a hold), paused at 17 s and resumed at 18.5 s, ending in ALT_HOLD (MIS_END_ACTION 0);
-- 32 s STABILIZE with pilot sticks, 35 s MANUAL, 37 s SURFACE, 39 s disarmed.
+- 32 s STABILIZE with pilot sticks, 35 s MANUAL, 37 s SURFACE, 39 s disarmed (forced: it is
+  still under water, where an unforced disarm is refused, docs/safety.md).
 
 It returns three files byte for byte as they are written for a real run: the tick log (the
 daemon's `TickLog`, `ticks.rgl`), the truth CSV (the SITL runner's `TruthWriter`) and one line per
@@ -113,7 +114,7 @@ OPERATOR: tuple[tuple[float, Callable[[Autopilot], None]], ...] = (
     (32.0, _stabilize),
     (35.0, lambda ap: _accept(ap.request_mode(Mode.MANUAL))),
     (37.0, lambda ap: _accept(ap.request_mode(Mode.SURFACE))),
-    (39.0, lambda ap: _accept(ap.request_arm(False, False))),
+    (39.0, lambda ap: _accept(ap.request_arm(False, True))),
 )
 """What the operator does, at which vehicle time (s), before that tick's frame."""
 
