@@ -34,6 +34,10 @@ COMMAND_RESEND_S = 1.5
 Message = Any  # a pymavlink MAVLink_message; pymavlink has no type hints
 
 
+def _radio_only(mav: Any, msg_id: int) -> bool:
+    return msg_id in (mavlink.MAVLINK_MSG_ID_RADIO_STATUS, mavlink.MAVLINK_MSG_ID_RADIO)
+
+
 class GcsError(Exception):
     """An operator-tool failure; the message is the one-line reason the tool prints."""
 
@@ -61,12 +65,14 @@ class Link:
         url: a mavutil connection string (udpin:, udpout:, tcp:, a serial device).
         source_system: this tool's system id (255, like QGroundControl and MAVProxy).
         timeout_s: how long to wait for the vehicle and for each answer, s.
+        signing_key: MAVLink 2 signing key (32 bytes) for a vehicle that signs, or None.
 
     Raises:
         GcsError: the connection cannot be opened.
     """
 
-    def __init__(self, url: str, source_system: int, timeout_s: float) -> None:
+    def __init__(self, url: str, source_system: int, timeout_s: float,
+                 signing_key: bytes | None = None) -> None:
         if timeout_s <= 0:
             raise GcsError(f"--timeout must be > 0, not {timeout_s:g}")
         self.timeout_s = timeout_s
@@ -84,9 +90,19 @@ class Link:
             raise GcsError(f"cannot open {url}: {exc}") from exc
         self.url = url
         self.mav = self._conn.mav
+        self.sign_with(signing_key)
         self._next_heartbeat = 0.0
         self._vehicle: VehicleId | None = None
         self.last_heartbeat: Message | None = None
+
+    def sign_with(self, key: bytes | None) -> None:
+        """Sign what this link sends with `key` and refuse unsigned frames but RADIO_STATUS and
+        RADIO (pymavlink's MAVLink 2 signing, the timestamp from the clock); None: neither."""
+        if key is None:
+            self._conn.disable_signing()
+        else:
+            self._conn.setup_signing(key, sign_outgoing=True, link_id=0,
+                                     allow_unsigned_callback=_radio_only)
 
     def close(self) -> None:
         """Close the connection."""
@@ -118,7 +134,7 @@ class Link:
 
     def receive(
         self,
-        types: Sequence[str],
+        types: Sequence[str] | None,
         until: float,
         accept: Callable[[Message], bool] = lambda _msg: True,
         resend: Callable[[], None] | None = None,
@@ -127,13 +143,13 @@ class Link:
         """The next message of one of `types` that `accept` takes, or None at `until`.
 
         Args:
-            types: MAVLink message names to wait for.
+            types: MAVLink message names to wait for; None for any message from the vehicle.
             until: monotonic deadline, s.
             accept: further test on a message of the right type.
             resend: called every `resend_every_s` while waiting (a request that may be lost).
             resend_every_s: resend period, s.
         """
-        wanted = set(types) | {"HEARTBEAT", "STATUSTEXT"}
+        wanted = None if types is None else list(set(types) | {"HEARTBEAT", "STATUSTEXT"})
         next_resend = time.monotonic() + resend_every_s
         while True:
             self._keepalive()
@@ -144,8 +160,7 @@ class Link:
                 resend()
                 next_resend = now + resend_every_s
             wait_s = min(until, next_resend if resend else until, self._next_heartbeat) - now
-            msg = self._conn.recv_match(type=list(wanted), blocking=True,
-                                        timeout=max(wait_s, 0.01))
+            msg = self._conn.recv_match(type=wanted, blocking=True, timeout=max(wait_s, 0.01))
             if msg is None:
                 continue
             if not self._from_vehicle(msg):
@@ -155,7 +170,7 @@ class Link:
                 self.last_heartbeat = msg
             elif kind == "STATUSTEXT":
                 self.statustexts.append((int(msg.severity), str(msg.text)))
-            if kind in types and accept(msg):
+            if (types is None or kind in types) and accept(msg):
                 return msg
 
     def _from_vehicle(self, msg: Message) -> bool:

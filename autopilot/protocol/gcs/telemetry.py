@@ -41,15 +41,12 @@ _BASE_MODE_FLAGS: dict[Mode, int] = {
     Mode.MANUAL: mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
 }
 
-STANDARD_MODE_NON_STANDARD = 0
-STANDARD_MODE_ALTITUDE_HOLD = 4
-STANDARD_MODE_SAFE_RECOVERY = 5
-STANDARD_MODE_MISSION = 6
+STANDARD_MODE_NON_STANDARD = mavlink.MAV_STANDARD_MODE_NON_STANDARD
 
 STANDARD_MODES: dict[Mode, int] = {
-    Mode.ALT_HOLD: STANDARD_MODE_ALTITUDE_HOLD,
-    Mode.SURFACE: STANDARD_MODE_SAFE_RECOVERY,
-    Mode.AUTO: STANDARD_MODE_MISSION,
+    Mode.ALT_HOLD: mavlink.MAV_STANDARD_MODE_ALTITUDE_HOLD,
+    Mode.SURFACE: mavlink.MAV_STANDARD_MODE_SAFE_RECOVERY,
+    Mode.AUTO: mavlink.MAV_STANDARD_MODE_MISSION,
 }
 """Our modes that match a MAV_STANDARD_MODE; the others are NON_STANDARD (0)."""
 
@@ -186,8 +183,13 @@ _LEAK_EXTENDED = mavlink.MAV_SYS_STATUS_SENSOR_LEAK
 
 def sensor_health(status: VehicleStatus) -> int:
     """SYS_STATUS health bits: IMU group from imu_healthy, pressure and depth control from
-    baro_healthy, outputs from the MCU link, prearm as all of these and no leak."""
-    health = int(mavlink.MAV_SYS_STATUS_SENSOR_BATTERY)
+    baro_healthy, outputs from the MCU link, prearm as all of these and no leak.
+
+    GEOFENCE is healthy (and neither present nor enabled): ArduPilot sets the health bit unless a
+    fence is breached, also with no fence (`GCS_MAVLINK::update_sensor_status_flags`,
+    `AC_Fence::sys_status_failed` is false when no fence is present), and MAVProxy's fence
+    module says "fence breach" when the bit is clear."""
+    health = int(mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_GEOFENCE)
     if status.imu_healthy:
         health |= _IMU_BITS
     if status.baro_healthy:
