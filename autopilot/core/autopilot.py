@@ -37,7 +37,7 @@ from autopilot.core.failsafe import FailsafeMonitor, failsafe_inputs, response_m
 from autopilot.core.hardware_checks import HardwareChecks
 from autopilot.core.health import Health, McuLinkState, assess
 from autopilot.core.hover import HoverLatch
-from autopilot.core.mission import EndAction
+from autopilot.core.mission_types import EndAction
 from autopilot.core.modes import check_transition
 from autopilot.core.params import FailsafeAction, ParamStore
 from autopilot.core.reporting import Snapshot, TickRecord, TickResult, record_of, status_of
@@ -62,6 +62,7 @@ class Autopilot:
             params: the parameter store (its settings are re-read whenever it changes).
         """
         self._params = params
+        self._vehicle = vehicle
         self._settings = SettingsCache(params, vehicle)
         self._estimator = EstimatorState()
         self._frame: SensorFrame | None = None
@@ -250,6 +251,11 @@ class Autopilot:
     def params(self) -> ParamStore:
         """The parameter store."""
         return self._params
+
+    @property
+    def vehicle(self) -> VehicleModel:
+        """The vehicle model the core flies."""
+        return self._vehicle
 
     def status(self) -> VehicleStatus:
         """Snapshot after the latest tick or request."""

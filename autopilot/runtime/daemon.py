@@ -233,7 +233,8 @@ class Daemon:
             self.autopilot, identity, clock.now(), signing_key=signing_key,
             signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s),
             log_files=self.run_logs,
-            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3))
+            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3),
+            model=autopilot.vehicle)
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
