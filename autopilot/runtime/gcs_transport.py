@@ -217,6 +217,11 @@ class _UdpBase:
         counters.sent += len(data)
 
     @property
+    def listening(self) -> bool:
+        """`open` has finished: the socket is bound."""
+        return self._transport is not None
+
+    @property
     def local_address(self) -> tuple[str, int]:
         """The socket's own (host, port): where a udpin URL with port 0 ended up."""
         assert self._transport is not None

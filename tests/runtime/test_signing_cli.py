@@ -43,7 +43,7 @@ def test_setup_use_and_remove_from_the_operator_tools(
             await _until(lambda: bool(daemon.transports))
             (transport,) = daemon.transports
             assert isinstance(transport, UdpIn)
-            await _until(lambda: transport.local_address[1] != 0)
+            await _until(lambda: transport.listening)  # listed before it is opened
             link = ["--connect", f"udpout:127.0.0.1:{transport.local_address[1]}",
                     "--timeout", "10"]
             for argv in (["signing", "setup", PASSPHRASE, *link],
