@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from autopilot.core.origin import GlobalOrigin
+from autopilot.core.position import Fix, FixVerdict
 from autopilot.core.state import Decision, MissionItem, Mode, StatusText, VehicleStatus
 
 
@@ -119,4 +121,18 @@ class VehicleApi(Protocol):
 
     def drain_items_reached(self) -> list[int]:
         """Sequence numbers of items completed since the last call (MISSION_ITEM_REACHED)."""
+        ...
+
+    def position_fix(self, fix: Fix) -> FixVerdict:
+        """An external fix in the local frame, stamped in vehicle time (VISION_POSITION_ESTIMATE,
+        ODOMETRY)."""
+        ...
+
+    def global_position_fix(self, t_s: float, lat_e7: int, lon_e7: int, alt_mm: int,
+                            horizontal_sd_m: float) -> FixVerdict:
+        """A GPS_INPUT fix, stamped in vehicle time."""
+        ...
+
+    def set_global_origin(self, origin: GlobalOrigin) -> Decision:
+        """SET_GPS_GLOBAL_ORIGIN."""
         ...

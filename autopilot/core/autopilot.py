@@ -88,7 +88,10 @@ from autopilot.core.mission import (
     shape_depth_reference,
 )
 from autopilot.core.modes import check_transition
+from autopilot.core.origin import GlobalOrigin
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
+from autopilot.core.position import Fix, FixVerdict, PositionEstimate
+from autopilot.core.positioning import PositionKeeper
 from autopilot.core.state import (
     CommandFlags,
     Decision,
@@ -203,6 +206,13 @@ class TickRecord:
     ctrl_type: int
     hovering: int
     mission_seq: int
+    est_north_m: float
+    est_east_m: float
+    est_north_sd_m: float
+    est_east_sd_m: float
+    est_vn_m_s: float
+    est_ve_m_s: float
+    est_fixed: int
 
     @classmethod
     def columns(cls) -> tuple[str, ...]:
@@ -239,6 +249,7 @@ class Autopilot:
         self._params = params
         self._lower_mm, self._upper_mm = stroke_limits_mm(vehicle)
         self._estimator = EstimatorState()
+        self._positioning = PositionKeeper(params)
         self._failsafes = FailsafeMonitor()
         self._mode = Mode.MANUAL
         self._armed = False
@@ -292,6 +303,8 @@ class Autopilot:
         )
         estimate = self._estimator.estimate
         assert estimate is not None, "estimate_step always leaves an estimate"
+        self._positioning.tick(estimate.t_s, estimate.depth_rate_m_s, estimate.roll_rad,
+                               estimate.pitch_rad, estimate.yaw_rad)
         dt_s = 0.0 if previous is None else estimate.t_s - previous.t_s
         if not 0.0 <= dt_s <= MAX_CONTROL_DT_S:
             dt_s = 0.0
@@ -874,6 +887,23 @@ class Autopilot:
         reached, self._reached = self._reached, []
         return reached
 
+    # ----------------------------------------------------------------- position
+
+    def position_fix(self, fix: Fix) -> FixVerdict:
+        """Fuse an external fix in the local frame, at its own vehicle time."""
+        return self._positioning.add_fix(fix)
+
+    def global_position_fix(self, t_s: float, lat_e7: int, lon_e7: int, alt_mm: int,
+                            horizontal_sd_m: float) -> FixVerdict:
+        """Fuse a GPS_INPUT fix (the first sets the global origin when there is none)."""
+        return self._positioning.add_global_fix(t_s, lat_e7, lon_e7, alt_mm, horizontal_sd_m)
+
+    def set_global_origin(self, origin: GlobalOrigin) -> Decision:
+        """SET_GPS_GLOBAL_ORIGIN."""
+        decision = self._positioning.set_origin(origin)
+        self._status = self._rebuild_status()
+        return decision
+
     # ----------------------------------------------------------------- AUTO
 
     def _paused(self) -> bool:
@@ -882,7 +912,11 @@ class Autopilot:
     def _measured(self) -> _Now | None:
         """The executor's view of the vehicle now, or None before the first frame."""
         estimate = self._estimator.estimate
-        return None if estimate is None else _Now(estimate.t_s, _measured_state(estimate))
+        return None if estimate is None else _Now(estimate.t_s, self._measured_state(estimate))
+
+    def _measured_state(self, estimate: Estimate) -> Measured:
+        return Measured(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad, estimate.yaw_rad,
+                        estimate.depth_rate_m_s, self._positioning.estimate())
 
     def _mission_config(self) -> MissionConfig:
         value = self._params.value
@@ -896,6 +930,8 @@ class Autopilot:
             yaw_settle_s=value("MIS_YAW_SETTLE"),
             yaw_gain=value("MIS_YAW_GAIN"),
             end_action=EndAction(int(value("MIS_END_ACTION"))),
+            nav=self._positioning.nav_config() if self._positioning.has_source() else None,
+            loiter_span_m=value("NAV_LOIT_SPAN"),
         )
 
     def _start(self, first: int) -> Decision:
@@ -911,7 +947,8 @@ class Autopilot:
         assert measured is not None, "healthy sensors mean an estimate"
         try:
             executor = MissionExecutor(self._mission, self._mission_config(), start_seq=first,
-                                       now=measured.t_s, measured=measured.state)
+                                       now=measured.t_s, measured=measured.state,
+                                       origin=self._positioning.origin())
         except MissionError as err:
             return Decision(False, f"AUTO: {err}")
         self._drop_mission("stopped")
@@ -937,7 +974,7 @@ class Autopilot:
         """One AUTO tick: the mission's targets become the controllers' targets."""
         executor = self._executor
         assert executor is not None, "AUTO always has an executor"
-        targets = executor.step(estimate.t_s, _measured_state(estimate))
+        targets = executor.step(estimate.t_s, self._measured_state(estimate))
         self._reached.extend(executor.drain_reached())
         self._mission_current = executor.current_seq
         if executor.finished:
@@ -1023,6 +1060,7 @@ class Autopilot:
             imu_calib=None if frame is None else frame.imu_calib,
             failsafes=tuple(f.name for f in active),
             mission_current=self._mission_current,
+            position=self._positioning.status(),
         )
 
     def _record(
@@ -1044,6 +1082,7 @@ class Autopilot:
             got = [float(w) for w in output.wrench_achieved]
             blocked = output.blocked
         status = self._status
+        position = self._positioning.estimate()
         q, rates, calib = frame.quat_wxyz, frame.rate_body_rad_s, frame.imu_calib
         meas, est, alloc, cmd = frame.piston_mm, estimate.piston_mm, wanted_mm, command.target_mm
         return TickRecord(
@@ -1078,6 +1117,8 @@ class Autopilot:
             cmd_flags=int(command.flags), mode=int(self._mode), armed=int(self._armed),
             failsafe_bits=self._failsafes.bits(), ctrl_type=int(self._params.value("CTRL_TYPE")),
             hovering=int(self._hover is not None), mission_seq=status.mission_current,
+            **_position_columns(position),
+            est_fixed=int(position is not None and position.fixed),
         )
 
 @dataclass(frozen=True, slots=True)
@@ -1088,8 +1129,17 @@ class _Now:
     state: Measured
 
 
-def _measured_state(estimate: Estimate) -> Measured:
-    return Measured(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad, estimate.yaw_rad)
+
+
+def _position_columns(position: PositionEstimate | None) -> dict[str, float]:
+    """The TickRecord's est_* float columns (NaN before the first tick)."""
+    names = ("est_north_m", "est_east_m", "est_north_sd_m", "est_east_sd_m", "est_vn_m_s",
+             "est_ve_m_s")
+    if position is None:
+        return dict.fromkeys(names, math.nan)
+    values = (position.north_m, position.east_m, position.north_sd_m, position.east_sd_m,
+              position.vn_m_s, position.ve_m_s)
+    return dict(zip(names, values, strict=True))
 
 
 def _quad(values: FloatArray) -> Quad:

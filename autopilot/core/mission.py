@@ -33,6 +33,19 @@ What each item means on ReefGlider (docs/missions.md says the same for operators
 - DO_JUMP (177): jump to item param1, param2 times (-1: for ever, which upload accepts), then
   continue after the jump. Counters start full when the executor is built; `jump_to` may reset
   them (MAV_CMD_DO_SET_MISSION_CURRENT's param2).
+- NAV_WAYPOINT (16): glide to x, y (`autopilot.core.navigation.GlideLeg`) by a yo between
+  NAV_TOP_DEPTH and the item's depth, until the position estimate is within param2 m (0:
+  NAV_ACCEPT); then hold the depth there, level, param1 s, turning first to the heading param4
+  (deg) by pitch-roll-pitch manoeuvres when it is not NaN.
+- NAV_LOITER_UNLIM (17), and NAV_LOITER_TIME with a position: glide there as a waypoint, then
+  hold the item's depth, level; whenever the estimate drifts out of the radius (param3, 0:
+  NAV_ACCEPT), glide back by a yo of NAV_LOIT_SPAN about the depth to within half the radius.
+  NAV_LOITER_TIME's param1 s count from the first arrival, glides back included.
+- NAV_RETURN_TO_LAUNCH (20): glide to the local origin by a yo between NAV_TOP_DEPTH and the
+  deeper of the depth now and NAV_TOP_DEPTH + NAV_SPAN_MIN; then the mission ends and the
+  vehicle surfaces, whatever MIS_END_ACTION says.
+Navigation items without a position estimate (`Measured.position` None) hold the depth, level,
+and wait for one.
 
 Every item except DO_JUMP is reported reached (`drain_reached`) when it completes; DO items
 complete at once. Items run strictly in sequence (no NAV/CONDITION overlap as in ArduPilot);
@@ -49,7 +62,19 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from autopilot.core.mission_items import MM_PER_M, MissionCommand, MissionLimits, check_item
+from autopilot.core.mission_items import (
+    LOCAL_SCALE,
+    MM_PER_M,
+    Frame,
+    MissionCommand,
+    MissionLimits,
+    check_item,
+    has_position,
+    item_depth_m,
+)
+from autopilot.core.navigation import GlideLeg, NavConfig
+from autopilot.core.origin import GlobalOrigin
+from autopilot.core.position import PositionEstimate
 from autopilot.core.state import MissionItem
 from autopilot.core.yaw_manoeuvre import YawConfig, YawTurn, requested_turn_rad
 from autopilot.errors import MissionError
@@ -79,6 +104,8 @@ class MissionConfig:
         yaw_gain: measured over predicted turn assumed before a turn's first manoeuvre has been
             measured (1: the no-twist kinematics; the SITL plant turns about 12 times more).
         end_action: what follows the last item.
+        nav: the navigation planner's constants; None refuses positional items.
+        loiter_span_m: depth span of a loiter's glide back (m).
     """
 
     depth_acceptance_m: float = 0.03
@@ -91,6 +118,8 @@ class MissionConfig:
     yaw_phase_timeout_s: float = 60.0
     yaw_gain: float = 1.0
     end_action: EndAction = EndAction.SURFACE
+    nav: NavConfig | None = None
+    loiter_span_m: float = 0.6
 
     def __post_init__(self) -> None:
         if not self.depth_acceptance_m > 0.0:
@@ -120,12 +149,16 @@ class Measured:
         roll_rad: roll (rad).
         pitch_rad: pitch (rad, positive nose up).
         yaw_rad: heading (rad, MAVLink yaw).
+        depth_rate_m_s: vertical speed, positive descending (m/s).
+        position: the horizontal position estimate, None without one.
     """
 
     depth_m: float
     roll_rad: float
     pitch_rad: float
     yaw_rad: float
+    depth_rate_m_s: float = 0.0
+    position: PositionEstimate | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,13 +216,16 @@ class _Run:
     arrived_s: float | None = None
     vertical_speed_m_s: float | None = None
     turn: YawTurn | None = None
+    leg: GlideLeg | None = None
+    rate_m_s: float | None = None
+    hold_depth_m: float | None = None
 
 
 class MissionExecutor:
     """Runs a mission item by item. Pure: every call takes `now` (vehicle s)."""
 
     def __init__(self, items: Sequence[MissionItem], config: MissionConfig, *, start_seq: int,
-                 now: float, measured: Measured) -> None:
+                 now: float, measured: Measured, origin: GlobalOrigin | None = None) -> None:
         """Start a mission at `start_seq` (MISSION_START, or entering AUTO).
 
         Args:
@@ -198,12 +234,15 @@ class MissionExecutor:
             start_seq: the first item to run.
             now: vehicle time (s).
             measured: the vehicle's state now; its depth is held until an item sets one.
+            origin: the global origin, for positional items in global frames.
 
         Raises:
             MissionError: an empty mission, seq not matching the index, an item upload would
-                refuse (checked against the widest limits), or a start outside the mission.
+                refuse (checked against the widest limits), a start outside the mission, or
+                a navigation item without `config.nav` (or in a global frame without origin).
         """
         self._items = tuple(items)
+        self._origin = origin
         if not self._items:
             raise MissionError("no mission to run")
         for index, item in enumerate(self._items):
@@ -212,6 +251,13 @@ class MissionExecutor:
             check = check_item(item, len(self._items), MissionLimits())
             if not check.accepted:
                 raise MissionError(check.reason)
+            positional = has_position(item, origin is not None)
+            if (positional or item.command == MissionCommand.NAV_RETURN_TO_LAUNCH) and (
+                    config.nav is None):
+                raise MissionError(f"item {item.seq}: no position source to navigate by")
+            if positional and item.frame != Frame.LOCAL_NED and origin is None:
+                raise MissionError(f"item {item.seq}: latitude/longitude need the global origin")
+        self._end_override: EndAction | None = None
         self._config = config
         self._yaw_config = config.yaw
         self._check_seq(start_seq)
@@ -248,7 +294,9 @@ class MissionExecutor:
     @property
     def end_action(self) -> EndAction | None:
         """What to do now that the mission is finished; None while it runs."""
-        return self._config.end_action if self._final is not None else None
+        if self._final is None:
+            return None
+        return self._config.end_action if self._end_override is None else self._end_override
 
     def drain_reached(self) -> list[int]:
         """Seqs of the items completed since the last call (MISSION_ITEM_REACHED), each once."""
@@ -337,6 +385,7 @@ class MissionExecutor:
             self._end_leg(self._run, now)
         self._current = seq
         self._final = None
+        self._end_override = None
         self._run = None
         if self._paused_s is None:
             self._start_current(now, measured)
@@ -354,8 +403,11 @@ class MissionExecutor:
         item = self._item()
         run = _Run(started_s=now)
         command = item.command
-        if command in (MissionCommand.NAV_CONTINUE_AND_CHANGE_ALT,
-                       MissionCommand.NAV_LOITER_TIME):
+        if has_position(item, self._origin is not None):
+            run.leg = self._leg_to(item, item_depth_m(item), self._acceptance(item))
+            run.hold_depth_m = item_depth_m(item)
+        elif command in (MissionCommand.NAV_CONTINUE_AND_CHANGE_ALT,
+                         MissionCommand.NAV_LOITER_TIME):
             run.target_depth_m = -item.z
             self._depth_m = -item.z
             self._roll_rad = self._pitch_rad = 0.0
@@ -370,6 +422,11 @@ class MissionExecutor:
             run.turn = YawTurn(turn, self._yaw_config, now=now, yaw_rad=measured.yaw_rad)
         elif command == MissionCommand.DO_CHANGE_SPEED:
             self._change_speed(item)
+        elif command == MissionCommand.NAV_RETURN_TO_LAUNCH:
+            nav = self._nav()
+            bottom_m = max(measured.depth_m, nav.top_depth_m + nav.min_span_m)
+            run.leg = GlideLeg(nav, target_ned=(0.0, 0.0), top_m=nav.top_depth_m,
+                               bottom_m=bottom_m, acceptance_m=nav.acceptance_m)
         self._run = run
 
     def _advance(self, now: float, measured: Measured) -> bool:
@@ -410,6 +467,100 @@ class MissionExecutor:
     def _advance_instant(self, run: _Run, now: float, measured: Measured) -> bool:
         return True
 
+    # ----------------------------------------------------------------- navigation
+
+    def _nav(self) -> NavConfig:
+        nav = self._config.nav
+        assert nav is not None, "checked when the executor was built"
+        return nav
+
+    def _target_ned(self, item: MissionItem) -> tuple[float, float]:
+        if item.frame == Frame.LOCAL_NED:
+            return item.x / LOCAL_SCALE, item.y / LOCAL_SCALE
+        assert self._origin is not None, "checked when the executor was built"
+        return self._origin.local_from_global(item.x, item.y)
+
+    def _acceptance(self, item: MissionItem) -> float:
+        radius = item.param2 if item.command == MissionCommand.NAV_WAYPOINT else item.param3
+        return radius if radius > 0.0 else self._nav().acceptance_m
+
+    def _leg_to(self, item: MissionItem, bottom_m: float, acceptance_m: float) -> GlideLeg:
+        nav = self._nav()
+        return GlideLeg(nav, target_ned=self._target_ned(item), top_m=nav.top_depth_m,
+                        bottom_m=bottom_m, acceptance_m=acceptance_m)
+
+    def _fly(self, run: _Run, now: float, measured: Measured) -> bool:
+        """Fly the run's leg one tick; True once it has arrived (then hold the depth, level)."""
+        leg = run.leg
+        assert leg is not None, "only a run with a leg flies"
+        position = measured.position
+        if position is None:
+            self._roll_rad = self._pitch_rad = 0.0
+            run.rate_m_s = None
+            return False
+        targets = leg.step(now, depth_m=measured.depth_m, depth_rate_m_s=measured.depth_rate_m_s,
+                           yaw_rad=measured.yaw_rad, position=position)
+        if leg.arrived:
+            run.leg = None
+            run.rate_m_s = None
+            self._depth_m = measured.depth_m if run.hold_depth_m is None else run.hold_depth_m
+            self._roll_rad = self._pitch_rad = 0.0
+            return True
+        self._depth_m = targets.depth_m
+        self._roll_rad, self._pitch_rad = targets.roll_rad, targets.pitch_rad
+        run.rate_m_s = targets.rate_m_s
+        return False
+
+    def _advance_waypoint(self, run: _Run, now: float, measured: Measured) -> bool:
+        item = self._item()
+        if run.arrived_s is None:
+            if run.leg is not None and not self._fly(run, now, measured):
+                return False
+            run.arrived_s = now
+            self._depth_m = measured.depth_m
+            if not math.isnan(item.param4):
+                turn = requested_turn_rad(measured.yaw_rad, math.radians(item.param4), 0, False)
+                run.turn = YawTurn(turn, self._yaw_config, now=now, yaw_rad=measured.yaw_rad)
+        if run.turn is not None:
+            if not self._advance_yaw(run, now, measured):
+                run.arrived_s = now
+                return False
+            run.turn = None
+        return now - run.arrived_s >= item.param1
+
+    def _advance_loiter_at(self, run: _Run, now: float, measured: Measured) -> bool:
+        item = self._item()
+        if run.leg is not None:
+            if not self._fly(run, now, measured):
+                return False
+            if run.arrived_s is None:
+                run.arrived_s = now
+        assert run.arrived_s is not None and run.hold_depth_m is not None
+        radius_m = self._acceptance(item)
+        position = measured.position
+        if position is not None:
+            north, east = self._target_ned(item)
+            if math.hypot(north - position.north_m, east - position.east_m) > radius_m:
+                half_m = 0.5 * self._config.loiter_span_m
+                nav = self._nav()
+                run.leg = GlideLeg(nav, target_ned=(north, east),
+                                   top_m=max(0.0, run.hold_depth_m - half_m),
+                                   bottom_m=run.hold_depth_m + half_m, acceptance_m=0.5 * radius_m)
+        if item.command == MissionCommand.NAV_LOITER_UNLIM:
+            return False
+        return now - run.arrived_s >= item.param1
+
+    def _advance_loiter_any(self, run: _Run, now: float, measured: Measured) -> bool:
+        if has_position(self._item(), self._origin is not None):
+            return self._advance_loiter_at(run, now, measured)
+        return self._advance_loiter(run, now, measured)
+
+    def _advance_return(self, run: _Run, now: float, measured: Measured) -> bool:
+        if not self._fly(run, now, measured):
+            return False
+        self._end_override = EndAction.SURFACE
+        return True
+
     def _end_leg(self, run: _Run, now: float) -> None:
         """After a climb-rate leg, hold where its rate took the depth target."""
         if run.vertical_speed_m_s is not None:
@@ -428,7 +579,7 @@ class MissionExecutor:
                 return
         else:
             self._reached.append(item.seq)
-        if self._current + 1 < len(self._items):
+        if self._current + 1 < len(self._items) and self._end_override is None:
             self._current += 1
             return
         self._final = MissionTargets(self._depth_m, 0.0, 0.0, None, self._speed_limit_m_s)
@@ -456,6 +607,9 @@ class MissionExecutor:
         if run is not None and run.vertical_speed_m_s is not None:
             return MissionTargets(None, self._roll_rad, self._pitch_rad, run.vertical_speed_m_s,
                                   None)
+        if run is not None and run.rate_m_s is not None:
+            return MissionTargets(self._depth_m, self._roll_rad, self._pitch_rad, None,
+                                  run.rate_m_s)
         return MissionTargets(self._depth_m, self._roll_rad, self._pitch_rad, None,
                               self._speed_limit_m_s)
 
@@ -464,7 +618,10 @@ _Advance = Callable[[MissionExecutor, _Run, float, Measured], bool]
 
 _ADVANCE: dict[MissionCommand, _Advance] = {
     MissionCommand.NAV_CONTINUE_AND_CHANGE_ALT: MissionExecutor._advance_change_alt,
-    MissionCommand.NAV_LOITER_TIME: MissionExecutor._advance_loiter,
+    MissionCommand.NAV_LOITER_TIME: MissionExecutor._advance_loiter_any,
+    MissionCommand.NAV_WAYPOINT: MissionExecutor._advance_waypoint,
+    MissionCommand.NAV_LOITER_UNLIM: MissionExecutor._advance_loiter_at,
+    MissionCommand.NAV_RETURN_TO_LAUNCH: MissionExecutor._advance_return,
     MissionCommand.CONDITION_DELAY: MissionExecutor._advance_timed,
     MissionCommand.NAV_ATTITUDE_TIME: MissionExecutor._advance_timed,
     MissionCommand.CONDITION_YAW: MissionExecutor._advance_yaw,

@@ -22,9 +22,24 @@ does not import pymavlink, and pinned against the dialect in the tests):
   p3 = -1 or 0..100.
 - DO_JUMP (177), non-positional: p1 an integer seq inside the mission other than the item's
   own; p2 an integer >= -1.
+- NAV_WAYPOINT (16), positional: p1 hold 0..max duration s; p2 acceptance radius 0..100 m
+  (0: NAV_ACCEPT); p4 heading 0..<360 deg or NaN (keep the heading); depth as below.
+- NAV_LOITER_UNLIM (17), positional: p3 radius 0..100 m (0: NAV_ACCEPT); depth as below.
+- NAV_LOITER_TIME (19) is positional (below) in MAV_FRAME_LOCAL_NED, and in the global frames
+  when the global origin is known and x or y is neither 0 nor INT32_MAX; p3 is then its
+  radius. Without an origin its latitude and longitude are ignored (it holds depth), as before.
+- NAV_RETURN_TO_LAUNCH (20), non-positional: glide back to the local origin and surface.
 
-Depth is -z with the home at the surface (ArduSub's convention, relative_alt = -depth).
-Latitude and longitude of NAV_LOITER_TIME are ignored: the vehicle has no position fix.
+Positional items carry a horizontal position: in MAV_FRAME_LOCAL_NED (1) x north and y east
+in m from the local origin (MISSION_ITEM_INT carries them x 1e4) and z the depth, down
+positive; in the global frames (0, 3, 5, 6) latitude and longitude in degE7 and z = -depth.
+They, and NAV_RETURN_TO_LAUNCH, need a position source (`MissionLimits.position_source`: an
+external fix accepted since boot, or dead reckoning allowed by NAV_DR_ENABLE); without one
+they are refused UNSUPPORTED with the reason. Global frames also need the global origin
+(`MissionLimits.origin_set`), else UNSUPPORTED_FRAME.
+
+Depth is -z with the home at the surface (ArduSub's convention, relative_alt = -depth), z in
+the local frame. A NAV_LOITER_TIME without a position keeps the old meaning: hold depth.
 "Non-positional" frames are MAV_FRAME_MISSION (2), which QGroundControl uses for such items,
 and the global frames 0, 3, 5, 6, which other planners (Mission Planner, hand-written WPL
 files) put on every line; for these items the frame carries no meaning. Local frames, body
@@ -66,7 +81,10 @@ class MissionResult(enum.IntEnum):
 class MissionCommand(enum.IntEnum):
     """The MAV_CMD ids a ReefGlider mission may contain."""
 
+    NAV_WAYPOINT = 16
+    NAV_LOITER_UNLIM = 17
     NAV_LOITER_TIME = 19
+    NAV_RETURN_TO_LAUNCH = 20
     NAV_CONTINUE_AND_CHANGE_ALT = 30
     CONDITION_DELAY = 112
     CONDITION_YAW = 115
@@ -79,6 +97,7 @@ class Frame(enum.IntEnum):
     """The MAV_FRAME ids accepted for some item."""
 
     GLOBAL = 0
+    LOCAL_NED = 1
     MISSION = 2
     GLOBAL_RELATIVE_ALT = 3
     GLOBAL_INT = 5
@@ -94,7 +113,16 @@ GLOBAL_FRAMES: frozenset[int] = frozenset(
     {Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_INT, Frame.GLOBAL_RELATIVE_ALT_INT}
 )
 
+POSITION_FRAMES: frozenset[int] = frozenset({Frame.LOCAL_NED, *GLOBAL_FRAMES})
+LOITER_FRAMES: frozenset[int] = frozenset({Frame.LOCAL_NED, *DEPTH_FRAMES})
+
 MM_PER_M = 1000.0
+LOCAL_SCALE = 1e4
+"""MISSION_ITEM_INT carries local-frame x and y in m x 1e4 (common.xml)."""
+INT32_MAX = 2**31 - 1
+MAX_LOCAL_M = 10_000.0
+"""Farthest local-frame position accepted (m from the origin)."""
+MAX_RADIUS_M = 100.0
 
 MISSION_CAPACITY = 512
 """Most items a stored mission may hold (a MISSION_COUNT above it gets NO_SPACE)."""
@@ -110,6 +138,8 @@ class MissionLimits:
         max_duration_s: longest hold or delay in s.
         max_climb_rate_m_s: largest NAV_ATTITUDE_TIME climb-rate magnitude in m/s.
         max_speed_m_s: largest DO_CHANGE_SPEED speed in m/s.
+        position_source: the vehicle has a position source (positional items allowed).
+        origin_set: the global origin is known (positional items in global frames allowed).
     """
 
     max_depth_m: float = 12.0
@@ -117,6 +147,8 @@ class MissionLimits:
     max_duration_s: float = 86_400.0
     max_climb_rate_m_s: float = 1.0
     max_speed_m_s: float = 2.0
+    position_source: bool = True
+    origin_set: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,8 +179,31 @@ def _is_integer(value: float) -> bool:
     return math.isfinite(value) and value == math.floor(value)
 
 
+def item_depth_m(item: MissionItem) -> float:
+    """The depth an item's z means (m): z in the local frame, -z in the global ones."""
+    return item.z if item.frame == Frame.LOCAL_NED else -item.z
+
+
+def has_position(item: MissionItem, origin_set: bool) -> bool:
+    """True when the item names a horizontal position (see the module docstring).
+
+    Args:
+        item: the item.
+        origin_set: the global origin is known; without it a NAV_LOITER_TIME's latitude and
+            longitude (which QGroundControl always fills in) are ignored, as before there was
+            navigation: the item holds depth.
+    """
+    if item.command in (MissionCommand.NAV_WAYPOINT, MissionCommand.NAV_LOITER_UNLIM):
+        return True
+    if item.command != MissionCommand.NAV_LOITER_TIME:
+        return False
+    if item.frame == Frame.LOCAL_NED:
+        return True
+    return origin_set and any(v not in (0, INT32_MAX) for v in (item.x, item.y))
+
+
 def _depth_check(item: MissionItem, limits: MissionLimits) -> ItemCheck:
-    depth_m = -item.z
+    depth_m = item_depth_m(item)
     if not _in(depth_m, 0.0, limits.max_depth_m):
         return ItemCheck(
             MissionResult.INVALID_PARAM7,
@@ -169,6 +224,56 @@ def _check_loiter_time(item: MissionItem, limits: MissionLimits, count: int) -> 
         return ItemCheck(MissionResult.INVALID_PARAM1,
                          f"item {item.seq}: hold time {item.param1:g} s outside "
                          f"0..{limits.max_duration_s:g} s")
+    if has_position(item, limits.origin_set):
+        return _position_check(item, limits, MissionResult.INVALID_PARAM3, item.param3)
+    return _depth_check(item, limits)
+
+
+def _check_loiter_unlim(item: MissionItem, limits: MissionLimits, count: int) -> ItemCheck:
+    return _position_check(item, limits, MissionResult.INVALID_PARAM3, item.param3)
+
+
+def _check_waypoint(item: MissionItem, limits: MissionLimits, count: int) -> ItemCheck:
+    if not _in(item.param1, 0.0, limits.max_duration_s):
+        return ItemCheck(MissionResult.INVALID_PARAM1,
+                         f"item {item.seq}: hold time {item.param1:g} s outside "
+                         f"0..{limits.max_duration_s:g} s")
+    if not (math.isnan(item.param4) or (_in(item.param4, 0.0, 360.0) and item.param4 < 360.0)):
+        return ItemCheck(MissionResult.INVALID_PARAM4,
+                         f"item {item.seq}: heading {item.param4:g} deg must be 0..<360 or NaN")
+    return _position_check(item, limits, MissionResult.INVALID_PARAM2, item.param2)
+
+
+def _check_return(item: MissionItem, limits: MissionLimits, count: int) -> ItemCheck:
+    return _source_check(item, limits)
+
+
+def _source_check(item: MissionItem, limits: MissionLimits) -> ItemCheck:
+    if not limits.position_source:
+        return ItemCheck(MissionResult.UNSUPPORTED,
+                         f"item {item.seq}: {MissionCommand(item.command).name} needs a position "
+                         "source: no external fix yet and NAV_DR_ENABLE is 0")
+    return _OK
+
+
+def _position_check(item: MissionItem, limits: MissionLimits, radius_result: MissionResult,
+                    radius_m: float) -> ItemCheck:
+    source = _source_check(item, limits)
+    if not source.accepted:
+        return source
+    if item.frame in GLOBAL_FRAMES and not limits.origin_set:
+        return ItemCheck(MissionResult.UNSUPPORTED_FRAME,
+                         f"item {item.seq}: latitude/longitude need the global origin "
+                         "(SET_GPS_GLOBAL_ORIGIN or NAV_ORIGIN_LAT/LON); use MAV_FRAME_LOCAL_NED")
+    if item.frame == Frame.LOCAL_NED:
+        for result, name, value in ((MissionResult.INVALID_PARAM5_X, "x", item.x),
+                                    (MissionResult.INVALID_PARAM6_Y, "y", item.y)):
+            if abs(value) > MAX_LOCAL_M * LOCAL_SCALE:
+                return ItemCheck(result, f"item {item.seq}: {name} {value / LOCAL_SCALE:g} m "
+                                         f"beyond {MAX_LOCAL_M:g} m")
+    if not _in(radius_m, 0.0, MAX_RADIUS_M):
+        return ItemCheck(radius_result, f"item {item.seq}: radius {radius_m:g} m outside "
+                                        f"0..{MAX_RADIUS_M:g} m")
     return _depth_check(item, limits)
 
 
@@ -246,7 +351,10 @@ _Checker = Callable[[MissionItem, MissionLimits, int], ItemCheck]
 
 _RULES: dict[int, tuple[frozenset[int], _Checker]] = {
     MissionCommand.NAV_CONTINUE_AND_CHANGE_ALT: (DEPTH_FRAMES, _check_change_alt),
-    MissionCommand.NAV_LOITER_TIME: (DEPTH_FRAMES, _check_loiter_time),
+    MissionCommand.NAV_LOITER_TIME: (LOITER_FRAMES, _check_loiter_time),
+    MissionCommand.NAV_WAYPOINT: (POSITION_FRAMES, _check_waypoint),
+    MissionCommand.NAV_LOITER_UNLIM: (POSITION_FRAMES, _check_loiter_unlim),
+    MissionCommand.NAV_RETURN_TO_LAUNCH: (NON_POSITIONAL_FRAMES, _check_return),
     MissionCommand.CONDITION_DELAY: (NON_POSITIONAL_FRAMES, _check_delay),
     MissionCommand.NAV_ATTITUDE_TIME: (NON_POSITIONAL_FRAMES, _check_attitude_time),
     MissionCommand.CONDITION_YAW: (NON_POSITIONAL_FRAMES, _check_yaw),

@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 PISTON_NAMES: tuple[str, str, str, str] = ("FL", "BL", "BR", "FR")
 
 Quad = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
+
+if TYPE_CHECKING:
+    from autopilot.core.positioning import PositionStatus
 
 
 class McuStatus(enum.IntFlag):
@@ -201,3 +205,4 @@ class VehicleStatus:
     imu_calib: ImuCalibration | None
     failsafes: tuple[str, ...]
     mission_current: int
+    position: PositionStatus | None = None

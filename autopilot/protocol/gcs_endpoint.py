@@ -14,6 +14,8 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.position_service`: VISION_POSITION_ESTIMATE, ODOMETRY, GPS_INPUT (external fixes) and
+  SET_GPS_GLOBAL_ORIGIN.
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
   SET_ATTITUDE_TARGET (roll and pitch from the quaternion), REQUEST_DATA_STREAM, and
@@ -49,6 +51,7 @@ from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
 from autopilot.protocol.gcs.ftp_refusal import ftp_reply
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
+from autopilot.protocol.gcs.position_service import PositionService
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import StreamSchedule
@@ -130,6 +133,8 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._positions = PositionService(vehicle, self._outbox, self._notify,
+                                          lambda: self._snapshot(self._vehicle.status()))
 
     # Channels.
 
@@ -287,9 +292,12 @@ class GcsEndpoint:
         limits = MissionLimits()
         depth = params.value("MAX_DEPTH") if params.index_of("MAX_DEPTH") is not None else None
         angle = params.value("ANGLE_MAX") if params.index_of("ANGLE_MAX") is not None else None
+        position = self._vehicle.status().position
         return MissionLimits(
             max_depth_m=limits.max_depth_m if depth is None else depth,
             max_angle_deg=limits.max_angle_deg if angle is None else angle,
+            position_source=position is not None and position.source,
+            origin_set=position is not None and position.origin is not None,
         )
 
     def _statustexts(self, text: StatusText) -> list[Any]:
@@ -439,6 +447,18 @@ class GcsEndpoint:
         decision = self._vehicle.set_guided_target(roll_rad=roll, pitch_rad=pitch)
         self._guided_result(partner, decision.accepted, decision.reason)
 
+    def _on_vision_position(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.vision_position_estimate(partner, message)
+
+    def _on_odometry(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.odometry(partner, message)
+
+    def _on_gps_input(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.gps_input(partner, message)
+
+    def _on_set_origin(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.set_gps_global_origin(partner, message)
+
     def _guided_result(self, partner: Partner, accepted: bool, reason: str) -> None:
         """Setpoint streams have no ACK: say why once when they start being refused."""
         if not accepted and not self._guided_refused:
@@ -473,5 +493,9 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE: GcsEndpoint._on_vision_position,
+    mavlink.MAVLINK_MSG_ID_ODOMETRY: GcsEndpoint._on_odometry,
+    mavlink.MAVLINK_MSG_ID_GPS_INPUT: GcsEndpoint._on_gps_input,
+    mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: GcsEndpoint._on_set_origin,
 }
 """Received message id -> handler; other ids are counted as received and ignored."""

@@ -337,8 +337,8 @@ def test_refusals() -> None:
         executor([])
     with pytest.raises(MissionError, match="index 1 has seq 2"):
         executor([delay(0, 1.0), delay(2, 1.0)])
-    with pytest.raises(MissionError, match="command 16 is not supported"):
-        executor([MissionItem(0, 2, 16, 1, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0)])
+    with pytest.raises(MissionError, match="command 22 is not supported"):
+        executor([MissionItem(0, 2, 22, 1, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0)])
     with pytest.raises(MissionError, match="no mission item 3"):
         executor([delay(0, 1.0)], start_seq=3)
     with pytest.raises(ValueError, match="depth acceptance"):

@@ -60,8 +60,7 @@ def test_accepted_items(candidate: MissionItem) -> None:
 
 
 REFUSED: list[tuple[MissionItem, MissionResult]] = [
-    (item(16, Frame.GLOBAL_RELATIVE_ALT_INT), MissionResult.UNSUPPORTED),  # NAV_WAYPOINT
-    (item(20), MissionResult.UNSUPPORTED),  # RTL
+    (item(22, Frame.GLOBAL_RELATIVE_ALT_INT), MissionResult.UNSUPPORTED),  # NAV_TAKEOFF
     (item(183), MissionResult.UNSUPPORTED),  # DO_SET_SERVO
     (item(MissionCommand.NAV_CONTINUE_AND_CHANGE_ALT, Frame.MISSION, z=-1.0),
      MissionResult.UNSUPPORTED_FRAME),

@@ -47,7 +47,11 @@ from autopilot.protocol.gcs.requests import (
 )
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import IntervalResult, StreamSchedule
-from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot
+from autopilot.protocol.gcs.telemetry import (
+    BUILDERS,
+    ORIGIN_MESSAGES,
+    Snapshot,
+)
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
 LONG_COMMAND_TIMEOUT_S = 5.0
@@ -343,6 +347,9 @@ class CommandService:
             if asked is None:
                 return []
             return [self._interval_message(request.partner, asked)]
+        if msg_id in ORIGIN_MESSAGES:
+            message = ORIGIN_MESSAGES[msg_id](self._context.snapshot())
+            return None if message is None else [message]
         builder = BUILDERS.get(msg_id)
         if builder is None:
             return None

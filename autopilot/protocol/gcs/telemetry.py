@@ -2,7 +2,11 @@
 
 Pure functions from a snapshot to one pymavlink message each. Conventions (DESIGN.md 4, 6):
 depth is reported ArduSub's way, GLOBAL_POSITION_INT.relative_alt = -depth with the home at
-the surface and lat = lon = 0 (no position fix, so QGroundControl moves no map marker);
+the surface, and lat/lon the position estimate once the global origin is known (before, lat =
+lon = 0, so QGroundControl moves no map marker); LOCAL_POSITION_NED is the estimate in the local
+frame (z = depth); the estimate's accuracy goes in GPS_RAW_INT.eph (cm, as ArduSub reports its
+underwater positioning; fix_type 3 while healthy with an origin) and EKF_STATUS_REPORT (each
+variance as the ratio of the 1-sigma to its healthy limit, ArduPilot's test-ratio style);
 SERVO_OUTPUT_RAW servo1..4 carry the piston commands FL, BL, BR, FR as RC PWM (1000 us = 0 mm,
 2000 us = 100 mm); SYS_STATUS never sets the GPS bit (QGroundControl would then wait for a fix).
 VFR_HUD.throttle is the mean piston command in percent of stroke, the closest thing a buoyancy
@@ -18,6 +22,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from autopilot.core.positioning import ESTIMATE_HEALTHY_SD_M
 from autopilot.core.state import Mode, StatusText, VehicleStatus
 from autopilot.model.frames import euler_to_quaternion
 from autopilot.protocol.gcs.wire_extras import CurrentMode, MissionCurrentExt
@@ -129,15 +134,111 @@ def _heading_cdeg(yaw_rad: float) -> int:
     return round(math.degrees(yaw_rad) % 360.0 * 100.0) % 36000
 
 
+def _int16(value: float) -> int:
+    return max(-32768, min(32767, _finite_int(value)))
+
+
+def _lat_lon_e7(status: VehicleStatus) -> tuple[int, int]:
+    """The estimate's latitude and longitude (degE7), (0, 0) without an origin."""
+    position = status.position
+    if position is None or position.origin is None:
+        return 0, 0
+    estimate = position.estimate
+    return position.origin.global_from_local(estimate.north_m, estimate.east_m)
+
+
 def global_position_int(snapshot: Snapshot) -> Any:
-    """GLOBAL_POSITION_INT: lat = lon = 0, alt = relative_alt = -depth (mm), vz = descent (cm/s)."""
+    """GLOBAL_POSITION_INT: lat/lon of the estimate (0/0 without an origin), alt = relative_alt
+    = -depth (mm), vx/vy over ground and vz = descent (cm/s)."""
     status = snapshot.status
     alt_mm = _finite_int(-status.depth_m * 1000.0)
+    lat, lon = _lat_lon_e7(status)
+    vx = vy = 0.0
+    if status.position is not None:
+        vx, vy = status.position.estimate.vn_m_s, status.position.estimate.ve_m_s
     return mavlink.MAVLink_global_position_int_message(
-        time_boot_ms(snapshot), 0, 0, alt_mm, alt_mm, 0, 0,
-        max(-32768, min(32767, _finite_int(status.depth_rate_m_s * 100.0))),
-        _heading_cdeg(status.yaw_rad),
+        time_boot_ms(snapshot), lat, lon, alt_mm, alt_mm, _int16(vx * 100.0), _int16(vy * 100.0),
+        _int16(status.depth_rate_m_s * 100.0), _heading_cdeg(status.yaw_rad),
     )
+
+
+def local_position_ned(snapshot: Snapshot) -> Any:
+    """LOCAL_POSITION_NED: the estimate (m, from the local origin), z = depth, velocities."""
+    status = snapshot.status
+    north = east = vn = ve = 0.0
+    if status.position is not None:
+        estimate = status.position.estimate
+        north, east, vn, ve = estimate.north_m, estimate.east_m, estimate.vn_m_s, estimate.ve_m_s
+    return mavlink.MAVLink_local_position_ned_message(
+        time_boot_ms(snapshot), north, east, _finite(status.depth_m), vn, ve,
+        _finite(status.depth_rate_m_s))
+
+
+def gps_raw_int(snapshot: Snapshot) -> Any:
+    """GPS_RAW_INT: the estimate as the vehicle's position solution; eph its horizontal 1-sigma
+    in cm (what QGroundControl shows as HDOP), h_acc in mm; fix_type 3 healthy with an origin,
+    2 with an origin but beyond the healthy limit, 1 (no fix) without an origin."""
+    status = snapshot.status
+    position = status.position
+    lat, lon = _lat_lon_e7(status)
+    fix_type = mavlink.GPS_FIX_TYPE_NO_FIX
+    eph = UINT16_UNKNOWN
+    h_acc_mm = 0
+    if position is not None:
+        sd_m = position.estimate.horizontal_sd_m
+        eph = max(0, min(UINT16_UNKNOWN - 1, round(sd_m * 100.0)))
+        h_acc_mm = max(0, min(2**32 - 1, round(sd_m * 1000.0)))
+        if position.origin is not None:
+            fix_type = (mavlink.GPS_FIX_TYPE_3D_FIX if position.healthy
+                        else mavlink.GPS_FIX_TYPE_2D_FIX)
+    alt_mm = _finite_int(-status.depth_m * 1000.0)
+    return mavlink.MAVLink_gps_raw_int_message(
+        round(snapshot.boot_s * 1e6), fix_type, lat, lon, alt_mm, eph, UINT16_UNKNOWN,
+        UINT16_UNKNOWN, UINT16_UNKNOWN, 255, alt_mm, h_acc_mm, 0, 0, 0, 0)
+
+
+def ekf_status_report(snapshot: Snapshot) -> Any:
+    """EKF_STATUS_REPORT (ardupilotmega): flags of what is estimated, variances as ratios of
+    the 1-sigma to its healthy limit (above 1: unhealthy)."""
+    status = snapshot.status
+    flags = 0
+    if status.imu_healthy:
+        flags |= mavlink.EKF_ATTITUDE
+    if status.baro_healthy:
+        flags |= mavlink.EKF_VELOCITY_VERT | mavlink.EKF_POS_VERT_ABS
+    horizontal_ratio = 0.0
+    position = status.position
+    if position is not None:
+        horizontal_ratio = position.estimate.horizontal_sd_m / ESTIMATE_HEALTHY_SD_M
+        flags |= mavlink.EKF_PRED_POS_HORIZ_REL
+        if position.healthy:
+            flags |= mavlink.EKF_VELOCITY_HORIZ | mavlink.EKF_POS_HORIZ_REL
+            if position.origin is not None:
+                flags |= mavlink.EKF_POS_HORIZ_ABS | mavlink.EKF_PRED_POS_HORIZ_ABS
+    return mavlink.MAVLink_ekf_status_report_message(
+        flags, horizontal_ratio, horizontal_ratio, 0.0, 0.0, 0.0, 0.0)
+
+
+def gps_global_origin(snapshot: Snapshot) -> Any | None:
+    """GPS_GLOBAL_ORIGIN, None without an origin."""
+    position = snapshot.status.position
+    if position is None or position.origin is None:
+        return None
+    origin = position.origin
+    return mavlink.MAVLink_gps_global_origin_message(
+        origin.lat_e7, origin.lon_e7, origin.alt_mm, round(snapshot.boot_s * 1e6))
+
+
+def home_position(snapshot: Snapshot) -> Any | None:
+    """HOME_POSITION: the local origin (where NAV_RETURN_TO_LAUNCH goes), at the surface;
+    None without a global origin."""
+    position = snapshot.status.position
+    if position is None or position.origin is None:
+        return None
+    origin = position.origin
+    return mavlink.MAVLink_home_position_message(
+        origin.lat_e7, origin.lon_e7, origin.alt_mm, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+        0.0, 0.0, 0.0, round(snapshot.boot_s * 1e6))
 
 
 def vfr_hud(snapshot: Snapshot) -> Any:
@@ -182,6 +283,8 @@ _IMU_BITS = (
     | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
 )
 _LEAK_EXTENDED = mavlink.MAV_SYS_STATUS_SENSOR_LEAK
+_POSITION_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+                  | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL)
 
 
 def sensor_health(status: VehicleStatus) -> int:
@@ -197,7 +300,18 @@ def sensor_health(status: VehicleStatus) -> int:
         health |= mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
     if status.imu_healthy and status.baro_healthy and status.mcu_link_up and not status.leak:
         health |= mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    if status.position is not None and status.position.healthy:
+        health |= _POSITION_BITS
     return health
+
+
+def sensors_present(status: VehicleStatus) -> int:
+    """SYS_STATUS present and enabled bits: the fixed set, plus position (the VISION_POSITION
+    and XY_POSITION_CONTROL bits) while the vehicle has a position source."""
+    present = int(_SENSORS_PRESENT)
+    if status.position is not None and status.position.source:
+        present |= int(_POSITION_BITS)
+    return present
 
 
 def sys_status(snapshot: Snapshot) -> Any:
@@ -205,8 +319,9 @@ def sys_status(snapshot: Snapshot) -> Any:
     status = snapshot.status
     voltage_mv = (UINT16_UNKNOWN if math.isnan(status.battery_v)
                   else max(0, min(UINT16_UNKNOWN - 1, round(status.battery_v * 1000.0))))
+    present = sensors_present(status)
     return mavlink.MAVLink_sys_status_message(
-        _SENSORS_PRESENT, _SENSORS_PRESENT, sensor_health(status), 0, voltage_mv, -1,
+        present, present, sensor_health(status), 0, voltage_mv, -1,
         max(-1, min(100, status.battery_remaining_pct)), 0, 0, 0, 0, 0, 0,
         _LEAK_EXTENDED, _LEAK_EXTENDED, 0 if status.leak else _LEAK_EXTENDED,
     )
@@ -368,6 +483,15 @@ BUILDERS: dict[int, Builder] = {
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
     mavlink.MAVLINK_MSG_ID_ATTITUDE_TARGET: attitude_target,
     mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: position_target_global_int,
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
+    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
+    mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT: ekf_status_report,
     CurrentMode.msg_id: current_mode,
 }
 """Every message the vehicle can stream or send on REQUEST_MESSAGE, by MAVLink message id."""
+
+ORIGIN_MESSAGES: dict[int, Callable[[Snapshot], Any | None]] = {
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
+}
+"""Messages REQUEST_MESSAGE gets only once the global origin is known (UNSUPPORTED before)."""
