@@ -306,6 +306,7 @@ class PositionFilter:
         self._entries: list[_Entry] = []
         self._history = _History([t_s], [0.0], [0.0], [0.0])
         self._glide_ned = (0.0, 0.0)
+        self._estimate: PositionEstimate | None = None  # cached until the next change
         self.counts: dict[FixVerdict, int] = {verdict: 0 for verdict in FixVerdict}
 
     @property
@@ -333,6 +334,7 @@ class PositionFilter:
         dt_s = t_s - history.t_s[-1]
         if dt_s <= 0.0:
             return
+        self._estimate = None
         vn, ve = self._glide_ned
         config = self._config
         sd_m_s = config.glide_error_frac * math.hypot(vn, ve) + config.velocity_floor_m_s
@@ -346,6 +348,11 @@ class PositionFilter:
 
     def estimate(self) -> PositionEstimate:
         """The estimate at the latest tick."""
+        if self._estimate is None:
+            self._estimate = self._current()
+        return self._estimate
+
+    def _current(self) -> PositionEstimate:
         t_s = self._history.t_s[-1]
         now = self._propagate(self._anchor, t_s)
         vn, ve = self._glide_ned
@@ -371,6 +378,7 @@ class PositionFilter:
         """
         verdict = self._add(fix)
         self.counts[verdict] += 1
+        self._estimate = None
         return verdict
 
     def _add(self, fix: Fix) -> FixVerdict:

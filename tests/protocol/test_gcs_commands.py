@@ -267,7 +267,7 @@ def test_available_modes_all_and_per_index_and_current_mode() -> None:
     assert (current.custom_mode, current.intended_custom_mode) == (19, 19)
 
 
-@pytest.mark.parametrize("msg_id", [397, 395, 242, 24, 33333])
+@pytest.mark.parametrize("msg_id", [397, 395, 242, 49, 27, 33333])  # 242, 49: no origin yet
 def test_request_message_for_anything_else_is_unsupported_at_once(msg_id: int) -> None:
     h, gcs = _harness()
     h.send(gcs, _long(gcs, apm.MAV_CMD_REQUEST_MESSAGE, msg_id))

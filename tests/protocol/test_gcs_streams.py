@@ -195,9 +195,9 @@ def test_set_message_interval_per_channel_and_get_message_interval() -> None:
     assert a.received("VFR_HUD") == [] and len(b.received("VFR_HUD")) == 5
     h.send(a, _long(a, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_ATTITUDE))
     h.send(a, _long(a, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_VFR_HUD))
-    h.send(a, _long(a, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_GPS_RAW_INT))
+    h.send(a, _long(a, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_RAW_IMU))
     assert [(m.message_id, m.interval_us) for m in a.received("MESSAGE_INTERVAL")] == [
-        (30, 50_000), (74, -1), (24, 0)]
+        (30, 50_000), (74, -1), (27, 0)]
     h.send(a, _long(a, apm.MAV_CMD_SET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_VFR_HUD, 0))
     h.send(a, _long(a, apm.MAV_CMD_GET_MESSAGE_INTERVAL, apm.MAVLINK_MSG_ID_VFR_HUD))
     assert a.received("MESSAGE_INTERVAL")[-1].interval_us == 500_000  # default restored
@@ -205,7 +205,7 @@ def test_set_message_interval_per_channel_and_get_message_interval() -> None:
 
 @pytest.mark.parametrize(("msg_id", "interval_us"), [
     (apm.MAVLINK_MSG_ID_HEARTBEAT, 100_000),  # fixed at 1 Hz
-    (apm.MAVLINK_MSG_ID_GPS_RAW_INT, 100_000),  # not streamable here
+    (apm.MAVLINK_MSG_ID_RAW_IMU, 100_000),  # not streamable here
     (apm.MAVLINK_MSG_ID_ATTITUDE, -5),  # below -1
 ])
 def test_set_message_interval_refusals_are_denied(msg_id: int, interval_us: int) -> None:

@@ -42,7 +42,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from autopilot.core.api import VehicleApi
 from autopilot.core.mission_items import (
     GLOBAL_FRAMES,
+    LOCAL_SCALE,
     MISSION_CAPACITY,
+    Frame,
     MissionLimits,
     MissionResult,
     check_item,
@@ -130,11 +132,14 @@ class _Event:
 
 def item_from_message(message: Any) -> tuple[MissionItem | None, tuple[MissionResult, str] | None]:
     """MissionItem from MISSION_ITEM_INT, or from float MISSION_ITEM (lat/lon scaled by 1e7 in
-    global frames; elsewhere x and y must be whole numbers, as MissionItem stores integers)."""
+    global frames, metres by 1e4 in MAV_FRAME_LOCAL_NED as MISSION_ITEM_INT carries them;
+    elsewhere x and y must be whole numbers, as MissionItem stores integers)."""
     x, y = message.x, message.y
     if message.get_msgId() == mavlink.MAVLINK_MSG_ID_MISSION_ITEM:
         if message.frame in GLOBAL_FRAMES:
             x, y = _scaled(x), _scaled(y)
+        elif message.frame == Frame.LOCAL_NED:
+            x, y = _scaled(x, LOCAL_SCALE), _scaled(y, LOCAL_SCALE)
         else:
             for value, result in ((x, MissionResult.INVALID_PARAM5_X),
                                   (y, MissionResult.INVALID_PARAM6_Y)):
@@ -150,8 +155,8 @@ def item_from_message(message: Any) -> tuple[MissionItem | None, tuple[MissionRe
     ), None
 
 
-def _scaled(degrees: float) -> int | None:
-    return round(degrees * 1e7) if math.isfinite(degrees) else None
+def _scaled(value: float, scale: float = 1e7) -> int | None:
+    return round(value * scale) if math.isfinite(value) else None
 
 
 class MissionService:

@@ -7,8 +7,8 @@ cameras), with their common.xml meaning:
   the 6x6 pose covariance row by row (so var(x) is element 0 and var(y) element 6; NaN first
   element: unknown, then `DEFAULT_VISION_SD_M` is assumed). A change of `reset_counter` means
   the source's frame jumped: that fix is taken as is.
-- ODOMETRY (331): the pose in `frame_id` MAV_FRAME_LOCAL_NED, MOCAP_NED, VISION_NED or
-  ESTIM_NED (north-aligned; anything else is refused with a STATUSTEXT once per sender),
+- ODOMETRY (331): the pose in `frame_id` MAV_FRAME_LOCAL_NED (or the deprecated north-aligned
+  frames 14, 16, 18; anything else is refused with a STATUSTEXT once per sender),
   `pose_covariance` as above, `reset_counter` as above; `quality` -1 (failed) is refused.
 - GPS_INPUT (232): lat, lon (degE7) with `fix_type` >= 2, the accuracy from `horiz_accuracy`
   (m) unless flagged ignored, else from `hdop` x `HDOP_TO_M`, else `DEFAULT_GPS_SD_M`. The first
@@ -49,9 +49,11 @@ DEFAULT_GPS_SD_M = 2.0
 HDOP_TO_M = 1.0
 """Horizontal error per unit of HDOP assumed when GPS_INPUT gives no accuracy (m)."""
 NED_FRAMES: frozenset[int] = frozenset({
-    mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_MOCAP_NED, mavlink.MAV_FRAME_VISION_NED,
-    mavlink.MAV_FRAME_ESTIM_NED,
+    mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_RESERVED_14, mavlink.MAV_FRAME_RESERVED_16,
+    mavlink.MAV_FRAME_RESERVED_18,
 })
+"""ODOMETRY frames taken as local NED: MAV_FRAME_LOCAL_NED, and the deprecated MOCAP_NED,
+VISION_NED and ESTIM_NED (now RESERVED_14, _16, _18) that older companions still send."""
 _COVARIANCE_Y = 6  # var(y) in the row-major upper triangle of a 6x6 matrix
 
 
