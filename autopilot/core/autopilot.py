@@ -1060,6 +1060,7 @@ class Autopilot:
             imu_calib=None if frame is None else frame.imu_calib,
             failsafes=tuple(f.name for f in active),
             mission_current=self._mission_current,
+            mission_paused=self._paused(),
             position=self._positioning.status(),
         )
 

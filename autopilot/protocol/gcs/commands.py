@@ -18,7 +18,9 @@ DO_SET_MODE(param2 = main mode, param3 = sub mode): (4, 4) AUTO.MISSION is our A
 AUTO.LOITER ("Hold", MAVSDK's pause) is our ALT_HOLD at the current depth (reference 1.4).
 MISSION_START's param1/param2 are passed to the core as first/last item unchanged.
 DO_PAUSE_CONTINUE (193) param1 0 pauses the mission (ALT_HOLD at the current depth) and 1
-resumes it; DO_SET_MISSION_CURRENT's param2 = 1 refills the DO_JUMP counters.
+resumes it. DO_SET_MISSION_CURRENT's param2 = 1 refills the DO_JUMP counters; it emits
+MISSION_CURRENT whether or not the item changed, and an item out of range (an empty mission
+too) is FAILED, as common.xml says.
 """
 
 from __future__ import annotations
@@ -46,11 +48,12 @@ from autopilot.protocol.gcs.requests import (
     protocol_version,
 )
 from autopilot.protocol.gcs.routing import Outbox, Partner
-from autopilot.protocol.gcs.streams import IntervalResult, StreamSchedule
+from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
 from autopilot.protocol.gcs.telemetry import (
     BUILDERS,
     ORIGIN_MESSAGES,
     Snapshot,
+    mission_current,
 )
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
@@ -133,6 +136,10 @@ class CommandContext:
     notify: Callable[[Partner, StatusText], None]
     intended_mode: Mode | None = None
     """The mode last asked for, even if refused (CURRENT_MODE.intended_custom_mode)."""
+
+
+_MESSAGE_ID_MAX = 2**16 - 1
+"""MESSAGE_INTERVAL.message_id is a uint16."""
 
 
 def _as_int(value: float) -> int | None:
@@ -306,8 +313,11 @@ class CommandService:
             return Outcome(MavResult.DENIED, "DO_SET_MISSION_CURRENT param2 must be 0 or 1")
         if seq == -1:
             seq = self._vehicle.status().mission_current
-        return _decided(self._vehicle.set_mission_current(seq, reset_jumps=reset == 1),
-                        MavResult.DENIED)
+        decision = self._vehicle.set_mission_current(seq, reset_jumps=reset == 1)
+        if not decision.accepted:
+            return Outcome(MavResult.FAILED, decision.reason)  # out of range: common.xml
+        return Outcome(MavResult.ACCEPTED,
+                       broadcast=(mission_current(self._context.snapshot()),))
 
     def _pause_continue(self, request: CommandRequest, now: float) -> Outcome:
         action = _as_int(request.param(1))
@@ -344,7 +354,7 @@ class CommandService:
             return [] if modes is None else list(modes)
         if msg_id == mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL:
             asked = _as_int(request.param(2))
-            if asked is None:
+            if asked is None or not 0 <= asked <= _MESSAGE_ID_MAX:
                 return []
             return [self._interval_message(request.partner, asked)]
         if msg_id in ORIGIN_MESSAGES:
@@ -377,14 +387,15 @@ class CommandService:
         reasons = {
             IntervalResult.UNKNOWN_MESSAGE: f"message {msg_id} cannot be streamed",
             IntervalResult.FIXED: "HEARTBEAT is always 1 Hz",
-            IntervalResult.BAD_INTERVAL: "interval must be -1, 0 or positive (us)",
+            IntervalResult.BAD_INTERVAL: f"interval must be -1, 0 or 1..{MAX_INTERVAL_US} us",
         }
         return Outcome(MavResult.DENIED, reasons[result])
 
     def _get_message_interval(self, request: CommandRequest, now: float) -> Outcome:
         msg_id = _as_int(request.param(1))
-        if msg_id is None:
-            return Outcome(MavResult.DENIED, "message id must be a whole number")
+        if msg_id is None or not 0 <= msg_id <= _MESSAGE_ID_MAX:
+            return Outcome(MavResult.DENIED,
+                           f"message id must be a whole number 0..{_MESSAGE_ID_MAX}")
         return Outcome(MavResult.ACCEPTED,
                        replies=(self._interval_message(request.partner, msg_id),))
 
