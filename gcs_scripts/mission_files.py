@@ -11,6 +11,8 @@ Frames, as reference 4.6 and 4.2 recommend:
   (6) in the item. Files store its float twin MAV_FRAME_GLOBAL_RELATIVE_ALT (3), which is what
   QGroundControl and MAVProxy write, with x/y in degrees; reading maps 0/3/10 back to 5/6/11.
 * every other setpoint item uses MAV_FRAME_MISSION (2) with x/y unscaled.
+* navigation items in MAV_FRAME_LOCAL_NED (1) carry x north and y east in m x 1e4 in the item
+  (MISSION_ITEM_INT's scaling of local frames); files store metres.
 
 QGC WPL 110 line 0 quirk (reference 4.6): QGroundControl drops line 0 as the planned home and
 MAVProxy uploads it as seq 0. The writer therefore puts a harmless line 0 first,
@@ -31,6 +33,8 @@ from dataclasses import dataclass, replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 MAV_FRAME_GLOBAL = 0
+MAV_FRAME_LOCAL_NED = 1
+LOCAL_SCALE = 1e4
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 MAV_FRAME_GLOBAL_INT = 5
@@ -140,6 +144,8 @@ def _file_xy(item: Item) -> tuple[int, float, float]:
     """The frame and x/y an item has in a file (float frame, degrees)."""
     if item.frame in INT_TO_FILE_FRAME:
         return INT_TO_FILE_FRAME[item.frame], item.x / DEG_E7, item.y / DEG_E7
+    if item.frame == MAV_FRAME_LOCAL_NED:
+        return item.frame, item.x / LOCAL_SCALE, item.y / LOCAL_SCALE
     return item.frame, float(item.x), float(item.y)
 
 
@@ -159,6 +165,9 @@ def _item_from_file(
     if frame in INT_TO_FILE_FRAME:
         x = _int32(p5 * DEG_E7, f"{where}: latitude (param5)")
         y = _int32(p6 * DEG_E7, f"{where}: longitude (param6)")
+    elif frame == MAV_FRAME_LOCAL_NED:
+        x = _int32(p5 * LOCAL_SCALE, f"{where}: x north in m (param5)")
+        y = _int32(p6 * LOCAL_SCALE, f"{where}: y east in m (param6)")
     else:
         for label, value in (("param5", p5), ("param6", p6)):
             if math.isfinite(value) and value != round(value):

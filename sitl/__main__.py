@@ -16,6 +16,7 @@ from autopilot.errors import VehicleFileError
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl.faults import LinkFaults
+from sitl.fix_sources import SOURCES
 from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
 from sitl.runner import (
@@ -123,6 +124,11 @@ def _mode(text: str) -> Mode:
         raise argparse.ArgumentTypeError(f"{text!r}: modes are {names}") from None
 
 
+def _current(text: str) -> tuple[float, float, float]:
+    north, east = _numbers(text, 2, "a current")
+    return north, east, 0.0
+
+
 def _sysid(text: str) -> int:
     if not text.isdigit() or not 1 <= int(text) <= 255:
         raise argparse.ArgumentTypeError(f"{text!r}: a system id is an integer in 1..255")
@@ -150,6 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="starting depth in m (default: floating at the surface)")
     run.add_argument("--truth", type=Path, metavar="FILE",
                      help="write the ground truth, one CSV row per 20 ms tick")
+    run.add_argument("--current", type=_current, default=(0.0, 0.0, 0.0), metavar="N,E",
+                     help="a uniform water current, north and east in m/s (default none)")
+    run.add_argument("--fixes", choices=tuple(SOURCES), default="none",
+                     help="position fixes a simulated companion sends the daemon over MAVLink: "
+                          "apriltag (VISION_POSITION_ESTIMATE, 10 Hz, 2 cm, inside a 1.5 x 1.5 "
+                          "x 3 m tank), usbl (GPS_INPUT, 1 Hz, 0.3 m, 1 s late), none (default)")
     who = parser.add_mutually_exclusive_group()
     who.add_argument("--no-autopilot", action="store_true",
                      help="start no daemon: print the pty path and wait for one started by hand")
@@ -210,7 +222,7 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         speedup=args.speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
         water_density_kg_m3=args.water, start_depth_m=args.start_depth, truth_file=args.truth,
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
-        hardware=tuple(args.fault),
+        hardware=tuple(args.fault), fixes=args.fixes, current_ned_m_s=args.current,
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
         data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions)

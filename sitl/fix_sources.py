@@ -9,8 +9,9 @@ instant it measures. `--fixes none`: nothing (dead reckoning alone).
 A source measures the plant's true position, adds Gaussian noise from its own generator, and
 hands the fix over once its latency has passed; the fix carries the time it was measured at,
 in vehicle time (the MCU clock the autopilot runs on), so the autopilot places it in the past.
-The fix frame is the plant's NED frame moved by `origin_offset_m` (the tank's corner, say),
-so that the autopilot's frame is the sources' and not the start point.
+The fix frame is the plant's NED frame moved so that the start is at `start_m` (for the
+AprilTag camera, the tank's corner is the origin and the vehicle starts in the middle), so that
+the autopilot's frame is the sources' and not the start point.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ class FixSourceSpec:
         latency_s: from measuring to delivering (s).
         volume_m: (north, east, depth) extent in which fixes exist, from the fix frame's origin
             (m); None everywhere.
+        start_m: where the plant's origin (the vehicle's start) is in the fix frame (m).
     """
 
     name: str
@@ -39,10 +41,11 @@ class FixSourceSpec:
     noise_sd_m: float
     latency_s: float
     volume_m: tuple[float, float, float] | None = None
+    start_m: tuple[float, float] = (0.0, 0.0)
 
 
 SOURCES: dict[str, FixSourceSpec | None] = {
-    "apriltag": FixSourceSpec("apriltag", 10.0, 0.02, 0.0, (1.5, 1.5, 3.0)),
+    "apriltag": FixSourceSpec("apriltag", 10.0, 0.02, 0.0, (1.5, 1.5, 3.0), (0.75, 0.75)),
     "usbl": FixSourceSpec("usbl", 1.0, 0.3, 1.0),
     "none": None,
 }
@@ -69,16 +72,14 @@ class SimulatedFix:
 class FixSource:
     """A source sampling the truth at its rate and delivering after its latency."""
 
-    def __init__(self, spec: FixSourceSpec, *, seed: int,
-                 origin_offset_m: tuple[float, float] = (0.0, 0.0)) -> None:
+    def __init__(self, spec: FixSourceSpec, *, seed: int) -> None:
         """Args:
-            spec: rate, noise, latency and volume.
+            spec: rate, noise, latency, volume and start.
             seed: the seed of its noise.
-            origin_offset_m: position of the plant's origin in the fix frame (m).
         """
         self._spec = spec
         self._rng = np.random.Generator(np.random.PCG64(seed))
-        self._offset = origin_offset_m
+        self._offset = spec.start_m
         self._next_s = 0.0
         self._pending: deque[tuple[float, SimulatedFix]] = deque()
 
@@ -94,6 +95,9 @@ class FixSource:
         Args:
             t_s: vehicle time (s).
             north_m, east_m, depth_m: the plant's true position, NED (m).
+
+        Returns:
+            The fixes whose latency has passed, in the fix frame.
         """
         spec = self._spec
         if t_s >= self._next_s:
@@ -116,8 +120,7 @@ class FixSource:
         return 0.0 <= north <= volume[0] and 0.0 <= east <= volume[1] and 0.0 <= depth <= volume[2]
 
 
-def fix_source(name: str, *, seed: int, origin_offset_m: tuple[float, float] = (0.0, 0.0)
-               ) -> FixSource | None:
+def fix_source(name: str, *, seed: int) -> FixSource | None:
     """The source `--fixes NAME` means (None for "none").
 
     Raises:
@@ -126,5 +129,5 @@ def fix_source(name: str, *, seed: int, origin_offset_m: tuple[float, float] = (
     if name not in SOURCES:
         raise ValueError(f"unknown fix source {name!r}: choose from {', '.join(SOURCES)}")
     spec = SOURCES[name]
-    return None if spec is None else FixSource(spec, seed=seed, origin_offset_m=origin_offset_m)
+    return None if spec is None else FixSource(spec, seed=seed)
 

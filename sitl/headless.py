@@ -1,7 +1,9 @@
 """The headless ground station's script: what `--mission`, `--mode`, `--target-*` and `--arm`
 ask of the vehicle, done over MAVLink in a fixed order.
 
-1. `--mission FILE`: upload (MISSION_COUNT, MISSION_ITEM_INT per request, MISSION_ACK).
+1. `--mission FILE`: upload (MISSION_COUNT, MISSION_ITEM_INT per request, MISSION_ACK); a
+   mission with navigation items refused for want of a position source is uploaded again once
+   per second of vehicle time (for at most ARM_RETRY_S) until the companion's first fix.
 2. `--mode NAME`: MAV_CMD_DO_SET_MODE (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom mode).
 3. `--target-depth M`: SET_POSITION_TARGET_GLOBAL_INT, alt = -M; `--target-attitude R,P`:
    SET_ATTITUDE_TARGET. Setpoints have no ACK; a refusal comes back as a STATUSTEXT.
@@ -37,6 +39,8 @@ ARM_RETRY_S = 30.0
 """Vehicle time during which a refused arm request is repeated (s)."""
 ARM_RETRY_PERIOD_S = 1.0
 """Vehicle time between two arm requests (s)."""
+NAVIGATION_COMMANDS = frozenset({mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+                                 mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH})
 LEFT_AUTO_GRACE_S = 2.0
 """Wall-clock time out of AUTO after which a running mission counts as interrupted (s): two
 of the daemon's 1 Hz HEARTBEATs."""
@@ -129,8 +133,7 @@ async def fly(gcs: GcsClient, actions: GcsActions, clock: VehicleClock, gate: Ga
         ActionRefused: the vehicle refused or did not answer; the message says what and why.
     """
     if actions.mission is not None:
-        with gate.held():
-            result = await _answer(gcs.upload_mission(actions.mission, COMMAND_TIMEOUT_S))
+        result = await _upload(gcs, actions.mission, clock, gate)
         if result != mavlink.MAV_MISSION_ACCEPTED:
             raise ActionRefused(f"mission upload of {actions.mission_file} refused: "
                                 f"{_enum_name('MAV_MISSION_RESULT', result)}")
@@ -153,6 +156,26 @@ async def fly(gcs: GcsClient, actions: GcsActions, clock: VehicleClock, gate: Ga
     if actions.mission is not None:
         await _command(gcs, gate, mavlink.MAV_CMD_MISSION_START, (0, 0), "MISSION_START")
         say(f"mission started at t={clock.t_s:.2f} s")
+
+
+def _navigates(items: Sequence[Item]) -> bool:
+    """True when the mission has items that need a position source."""
+    return any(item.command in NAVIGATION_COMMANDS or item.frame == mavlink.MAV_FRAME_LOCAL_NED
+               for item in items)
+
+
+async def _upload(gcs: GcsClient, items: Sequence[Item], clock: VehicleClock, gate: Gate) -> int:
+    """Upload; a mission with navigation items refused UNSUPPORTED (no position source yet:
+    the companion's first fix has not come) is uploaded again once per ARM_RETRY_PERIOD_S of
+    vehicle time, for at most ARM_RETRY_S."""
+    give_up_s = clock.t_s + ARM_RETRY_S
+    while True:
+        with gate.held():
+            result = await _answer(gcs.upload_mission(items, COMMAND_TIMEOUT_S))
+        if (result != mavlink.MAV_MISSION_UNSUPPORTED or not _navigates(items)
+                or clock.t_s >= give_up_s):
+            return result
+        await clock.wait_until(clock.t_s + ARM_RETRY_PERIOD_S)
 
 
 async def follow_mission(gcs: GcsClient, clock: VehicleClock) -> str | None:

@@ -53,7 +53,9 @@ import numpy as np
 
 from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
+from sitl.companion import Companion
 from sitl.faults import FaultyLine, LinkFaults
+from sitl.fix_sources import fix_source
 from sitl.gcs_client import GcsClient
 from sitl.hardware_faults import HardwareFault, HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, GcsActions, fly, follow_mission
@@ -84,6 +86,7 @@ GCS_HEARTBEAT_EVERY_TICKS = 50
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"
 DEFAULT_DATA_DIR = Path("sitl-data")
 DEFAULT_LOG_DIR = Path("logs")
+_FIX_SEED_OFFSET = 0x46495853  # the fix source's noise stream beside --seed ("FIXS")
 _FAULT_STREAM = 0x4C494E4B  # the fault generator's stream id beside --seed ("LINK")
 _PR_SET_PDEATHSIG = 1  # prctl(2) option
 
@@ -119,6 +122,9 @@ class RunnerConfig:
         start_depth_m: starting depth (m), or None: floating at rest at the surface.
         truth_file: where to write the truth CSV, or None.
         faults: link faults on the MCU's output.
+        fixes: the simulated companion's fix source (sitl.fix_sources.SOURCES: apriltag, usbl,
+            none), sent to the daemon over MAVLink (sitl.companion).
+        current_ned_m_s: a uniform water current in the plant, NED (m/s).
         hardware: hardware faults (sitl.hardware_faults): MCU reboots, stuck sensors, a jammed
             piston, a leak, a brown-out.
         daemon: who answers the MCU.
@@ -140,6 +146,8 @@ class RunnerConfig:
     truth_file: Path | None = None
     faults: LinkFaults = LinkFaults()
     hardware: tuple[HardwareFault, ...] = ()
+    fixes: str = "none"
+    current_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     daemon: DaemonChoice = DaemonChoice.SPAWN
     open_loop_mm: Four | None = None
     gcs_urls: tuple[str, ...] = (DEFAULT_GCS_URL,)
@@ -258,6 +266,8 @@ class Runner:
         self._last_text = ""
         self._pty: PtyLink | None = None
         self._gcs: GcsClient | None = None
+        self._companion: Companion | None = None
+        self._fix_source = fix_source(config.fixes, seed=config.seed + _FIX_SEED_OFFSET)
         self._process: asyncio.subprocess.Process | None = None
 
     # ------------------------------------------------------------------ top level
@@ -270,7 +280,8 @@ class Runner:
         """
         config = self._config
         model = load_vehicle(config.vehicle_file)
-        mcu = SimulatedMcu(model, PlantConfig(water_density_kg_m3=config.water_density_kg_m3),
+        mcu = SimulatedMcu(model, PlantConfig(water_density_kg_m3=config.water_density_kg_m3,
+                                              current_ned_m_s=config.current_ned_m_s),
                            seed=config.seed, start_depth_m=config.start_depth_m)
         line = FaultyLine(config.faults, np.random.Generator(
             np.random.PCG64([config.seed, _FAULT_STREAM])))
@@ -308,6 +319,9 @@ class Runner:
             if config.actions.any:
                 self._gcs = GcsClient(config.system_id, self._vehicle_text)
                 extra_gcs.append(f"udpout:127.0.0.1:{await self._gcs.open()}")
+            if self._fix_source is not None:
+                self._companion = Companion(config.system_id, config.fixes)
+                extra_gcs.append(f"udpout:127.0.0.1:{await self._companion.open()}")
         self._banner(extra_gcs)
         if config.daemon is DaemonChoice.SPAWN:
             assert self._pty is not None
@@ -422,6 +436,7 @@ class Runner:
                 sim.stop_recording()  # the MCU goes on ticking while the daemon stops
             sim.advance()
             clock.ticked()
+            self._send_fixes(sim)
             if self._gcs is not None and sim.tick % GCS_HEARTBEAT_EVERY_TICKS == 0:
                 self._gcs.send_heartbeat()
             if self._pty is not None:
@@ -436,6 +451,14 @@ class Runner:
                 if sent_at - last_sent_at > self._longest_gap_s:
                     self._longest_gap_s, self._longest_gap_tick = sent_at - last_sent_at, sim.tick
                 last_sent_at = sent_at
+
+    def _send_fixes(self, sim: Simulation) -> None:
+        """The companion's fixes due at this tick, measured on the plant's truth."""
+        if self._fix_source is None or self._companion is None:
+            return
+        state = sim.mcu.state
+        for fix in self._fix_source.sample(sim.t_s, state.eta[0], state.eta[1], state.eta[2]):
+            self._companion.send(fix)
 
     async def _lockstep_wait(self, sim: Simulation) -> None:
         """Wait for the command answering this tick's frame (with the guard)."""
@@ -521,6 +544,8 @@ class Runner:
             await process.wait()
         if self._gcs is not None:
             self._gcs.close()
+        if self._companion is not None:
+            self._companion.close()
         if self._pty is not None:
             self._pty.close()
 

@@ -54,7 +54,6 @@ class NavLoop(MissionLoop):
 
     def __init__(self, items: Sequence[MissionItem], *, fixes: str, seed: int = 1,
                  current_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 origin_offset_m: tuple[float, float] = (0.0, 0.0),
                  params: dict[str, float] | None = None) -> None:
         super().__init__(items, perturbation=PERTURBED, params=params, seed=seed)
         self.mcu = SimulatedMcu(
@@ -62,8 +61,8 @@ class NavLoop(MissionLoop):
                                         current_ned_m_s=current_ned_m_s),
             seed=seed, pistons_mm=(100.0, 100.0, 100.0, 100.0))
         self.boot_depth_m = self.mcu.state.depth_m
-        self.offset = origin_offset_m
-        self.source = fix_source(fixes, seed=seed + 1000, origin_offset_m=origin_offset_m)
+        self.source = fix_source(fixes, seed=seed + 1000)
+        self.offset = (0.0, 0.0) if self.source is None else self.source.spec.start_m
         self.track_: list[tuple[float, ...]] = []
         self.verdicts: list[str] = []
 
@@ -76,8 +75,6 @@ class NavLoop(MissionLoop):
                 verdict = self.autopilot.position_fix(Fix(
                     fix.t_s, fix.north_m, fix.east_m, fix.sd_m, fix.sd_m, FixSource.VISION))
                 self.verdicts.append(verdict.name)
-        record = self.records[-1] if self.records else None
-        del record
         position = self.autopilot.status().position
         if position is None:
             return

@@ -1,0 +1,102 @@
+"""The simulated companion computer: external position fixes sent to the daemon over MAVLink.
+
+What a companion on a real vehicle does for ArduSub: it is a MAVLink component of the vehicle's
+system (component MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY, 197) on a UDP link of the daemon, and
+it sends the standard messages:
+
+- `apriltag`: VISION_POSITION_ESTIMATE, x and y in the tank's frame (its corner the origin, the
+  vehicle starting in the middle: `sitl.fix_sources`), z the depth, the covariance's var(x)
+  and var(y) the source's noise squared.
+- `usbl`: GPS_INPUT, the position as latitude and longitude about `SITL_ORIGIN_DEG` (where the
+  vehicle starts), `horiz_accuracy` the noise, fix_type 3D; the daemon takes its first fix
+  as the global origin, so QGroundControl's map shows the vehicle there.
+
+Each message is stamped with the time the fix was measured (`sitl.fix_sources`), in µs of
+the vehicle's clock (the MCU time the plant runs on), which the daemon reads as time since its
+boot. The daemon's datagrams teach the companion where to send, as for the headless ground
+station; nothing is sent before the first one.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from typing import Any, cast
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from pymavlink.mavextra import gps_offset
+
+from autopilot.protocol.mavlink_codec import MavlinkCodec
+from sitl.fix_sources import SimulatedFix
+
+COMPANION_COMPONENT_ID = mavlink.MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY
+SITL_ORIGIN_DEG = (-23.4423, 151.9148)
+"""Where the USBL places the start: Heron Island reef, Great Barrier Reef (lat, lon deg)."""
+_UNKNOWN_ANGLE_VAR = 10.0  # rad^2: the tag's attitude is not used
+
+
+class Companion(asyncio.DatagramProtocol):
+    """One companion computer on a local UDP port, sending one kind of fix."""
+
+    def __init__(self, vehicle_system_id: int, kind: str) -> None:
+        """Args:
+            vehicle_system_id: the vehicle's MAVLink system id (the companion shares it).
+            kind: "apriltag" or "usbl".
+        """
+        if kind not in ("apriltag", "usbl"):
+            raise ValueError(f"no companion message for fixes {kind!r}")
+        self._codec = MavlinkCodec(mavlink, system_id=vehicle_system_id,
+                                   component_id=COMPANION_COMPONENT_ID)
+        self._vehicle_id = vehicle_system_id
+        self._kind = kind
+        self._transport: asyncio.DatagramTransport | None = None
+        self._peer: tuple[str, int] | None = None
+        self.sent = 0
+
+    async def open(self, host: str = "127.0.0.1") -> int:
+        """Bind a free UDP port on host and return it (the daemon's `udpout` target)."""
+        loop = asyncio.get_running_loop()
+        transport, _ = await loop.create_datagram_endpoint(lambda: self, local_addr=(host, 0))
+        port: int = transport.get_extra_info("sockname")[1]
+        return port
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self._transport = cast(asyncio.DatagramTransport, transport)
+
+    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
+        if self._peer is None and any(
+                m.get_srcSystem() == self._vehicle_id for m in self._codec.parse(data).messages):
+            self._peer = (str(addr[0]), int(addr[1]))
+
+    def close(self) -> None:
+        """Close the socket."""
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def send(self, fix: SimulatedFix) -> None:
+        """Send one fix (dropped before the daemon has been heard from)."""
+        if self._transport is None or self._peer is None:
+            return
+        self._transport.sendto(self._codec.pack(self.message(fix)), self._peer)
+        self.sent += 1
+
+    def message(self, fix: SimulatedFix) -> Any:
+        """The MAVLink message carrying `fix` (in the source's frame, `sitl.fix_sources`)."""
+        stamp_us = round(fix.t_s * 1e6)
+        if self._kind == "apriltag":
+            var = fix.sd_m ** 2
+            covariance = [0.0] * 21  # the upper triangle of the 6x6 pose covariance, by rows
+            covariance[0], covariance[6], covariance[11] = var, var, var
+            for index in (15, 18, 20):  # roll, pitch, yaw variances
+                covariance[index] = _UNKNOWN_ANGLE_VAR
+            return mavlink.MAVLink_vision_position_estimate_message(
+                stamp_us, fix.north_m, fix.east_m, fix.depth_m, 0.0, 0.0, 0.0, covariance, 0)
+        lat, lon = gps_offset(SITL_ORIGIN_DEG[0], SITL_ORIGIN_DEG[1], fix.east_m, fix.north_m)
+        ignore = (mavlink.GPS_INPUT_IGNORE_FLAG_VEL_HORIZ | mavlink.GPS_INPUT_IGNORE_FLAG_VEL_VERT
+                  | mavlink.GPS_INPUT_IGNORE_FLAG_SPEED_ACCURACY
+                  | mavlink.GPS_INPUT_IGNORE_FLAG_VERTICAL_ACCURACY)
+        return mavlink.MAVLink_gps_input_message(
+            stamp_us, 0, ignore, 0, 0, mavlink.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7),
+            round(lon * 1e7), -fix.depth_m, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0,
+            fix.sd_m * math.sqrt(2.0), 0.0, 0, 0)
