@@ -317,6 +317,7 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
         _real("EST_GLIDE_Y", 1.6, 0.0, 20.0, "", "glide coefficient tilting along y (roll)"),
         _real("EST_GLIDE_EXP", 0.5, 0.1, 2.0, "", "glide ratio grows as tan(tilt) to this"),
         _real("EST_GLIDE_ERR", 0.3, 0.0, 2.0, "", "glide velocity 1-sigma error, fraction"),
+        _real("EST_GLIDE_TC", 2.0, 0.1, 600.0, "s", "correlation time of the glide error"),
         _real("EST_CURR_SD", 0.02, 0.0, 1.0, "m/s", "prior 1-sigma of the water current"),
         _real("NAV_FIX_GATE", 5.0, 1.0, 100.0, "", "largest accepted fix distance, sigmas"),
         _int("NAV_DR_ENABLE", 0, 0, 1, "", "navigate on dead reckoning alone: 0 no, 1 yes"),

@@ -137,7 +137,7 @@ class PositionConfig:
     gate_sigma: float = 5.0
     reset_after: int = 10
     window_s: float = 3.0
-    glide_error_tc_s: float = 30.0
+    glide_error_tc_s: float = 2.0
 
 
 @dataclass(frozen=True, slots=True)
