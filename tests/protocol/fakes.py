@@ -18,6 +18,9 @@ from typing import Any
 
 from pymavlink.dialects.v20 import all as mavall
 
+from autopilot.core.origin import GlobalOrigin
+from autopilot.core.position import Fix, FixVerdict, PositionEstimate
+from autopilot.core.positioning import PositionStatus
 from autopilot.core.state import (
     Decision,
     ImuCalibration,
@@ -118,6 +121,15 @@ def default_status() -> VehicleStatus:
     )
 
 
+def fake_position(origin: GlobalOrigin | None, north_m: float = 3.0, east_m: float = -4.0,
+                  sd_m: float = 0.05) -> PositionStatus:
+    """A position estimate at (north, east) with a 1-sigma of sd_m per axis."""
+    estimate = PositionEstimate(0.0, north_m, east_m, 0.02, -0.01, 0.0, 0.0, sd_m, sd_m, True,
+                                0.0)
+    return PositionStatus(estimate, origin, source=True, healthy=sd_m < 1.0, fixes_accepted=1,
+                          fixes_rejected=0)
+
+
 @dataclass
 class FakeVehicle:
     """Records requests; refuses what the test says to refuse."""
@@ -133,9 +145,27 @@ class FakeVehicle:
     mode_refusal: str = ""
     mission_refusal: str = ""
     calls: list[tuple[str, tuple[Any, ...]]] = field(default_factory=list)
+    fixes: list[Fix] = field(default_factory=list)
 
     def status(self) -> VehicleStatus:
         return self.current
+
+    def position_fix(self, fix: Fix) -> FixVerdict:
+        self.fixes.append(fix)
+        return FixVerdict.ACCEPTED
+
+    def global_position_fix(self, t_s: float, lat_e7: int, lon_e7: int, alt_mm: int,
+                            horizontal_sd_m: float) -> FixVerdict:
+        self.calls.append(("global_position_fix", (t_s, lat_e7, lon_e7, alt_mm,
+                                                   horizontal_sd_m)))
+        if self.current.position is None or self.current.position.origin is None:
+            self.set_global_origin(GlobalOrigin(lat_e7, lon_e7, alt_mm))
+        return FixVerdict.ACCEPTED
+
+    def set_global_origin(self, origin: GlobalOrigin) -> Decision:
+        self.calls.append(("set_global_origin", (origin,)))
+        self.current = replace(self.current, position=fake_position(origin))
+        return Decision(True)
 
     def drain_messages(self) -> list[StatusText]:
         messages, self.messages = self.messages, []
