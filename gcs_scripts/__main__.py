@@ -10,7 +10,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from gcs_scripts import generate_cmd, log_cmd, mission_cmd, monitor, param_cmd, vehicle_cmd
+from gcs_scripts import (
+    generate_cmd,
+    log_cmd,
+    mission_cmd,
+    monitor,
+    navigation_cmd,
+    param_cmd,
+    vehicle_cmd,
+)
 from gcs_scripts.link import DEFAULT_SOURCE_SYSTEM, DEFAULT_TIMEOUT_S, DEFAULT_URL, GcsError
 from gcs_scripts.mission_files import MissionFileError
 
@@ -18,6 +26,9 @@ EXAMPLES = """examples:
   reefglider-gcs generate depth-steps -o depth_hold.toml
   reefglider-gcs mission upload missions/depth_hold.toml
   reefglider-gcs arm && reefglider-gcs start
+  reefglider-gcs goto 10 0 --depth 3
+  reefglider-gcs mission generate transect --from 0,0 --to 20,10 --spacing 5 --depths 3 \
+      -o reef.waypoints
   reefglider-gcs monitor
   reefglider-gcs plot logs/ticks.rgl -o depth_hold.png
 """
@@ -38,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="reefglider-gcs", description="ReefGlider operator tools (MAVLink, pymavlink).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (mission_cmd, param_cmd, vehicle_cmd, monitor, log_cmd, generate_cmd):
+    for module in (mission_cmd, param_cmd, vehicle_cmd, navigation_cmd, monitor, log_cmd,
+                   generate_cmd):
         module.add_parsers(sub, common)
     return parser
 

@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_scripts import generators
+from gcs_scripts import generators, transect_cmd
 from gcs_scripts.formats import write_mission
 from gcs_scripts.link import GcsError
 from gcs_scripts.setpoints import SetpointMission, steps_to_items
@@ -47,7 +47,7 @@ def run_yaw(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
                 common: argparse.ArgumentParser) -> None:
-    """Register `generate sawtooth|depth-steps|yaw`."""
+    """Register `generate sawtooth|depth-steps|yaw|transect`."""
     gen = sub.add_parser("generate", help="write a setpoint mission (.toml, .plan, .waypoints)",
                          description="Generate setpoint missions; the format comes from the "
                          "extension of -o.")
@@ -91,3 +91,4 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
     p.add_argument("--hold", type=float, default=30.0, metavar="S", help="hold before/after, s")
     p.add_argument("--turn", type=float, metavar="DEG", help="relative turn, + = clockwise")
     p.add_argument("--heading", type=float, metavar="DEG", help="absolute heading, 0 = north")
+    transect_cmd.add_transect(kinds, common)

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+from gcs_scripts import transect_cmd
 from gcs_scripts.formats import read_mission, write_mission
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
 from gcs_scripts.mission_files import Item, MissionFileError, describe
@@ -272,3 +273,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
         elif arg == "file?":
             p.add_argument("file", metavar="FILE", nargs="?")
         p.set_defaults(func=func)
+    generate = verbs.add_parser("generate", help="write a navigation mission file",
+                                description="Generate navigation missions (as `generate`).")
+    transect_cmd.add_transect(generate.add_subparsers(dest="kind", required=True,
+                                                      metavar="KIND"), common)
