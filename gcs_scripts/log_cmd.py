@@ -8,7 +8,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_scripts import plot
+from gcs_scripts import plot, track_plot
+from gcs_scripts.formats import read_mission
 from gcs_scripts.link import GcsError
 from gcs_scripts.ticklog import (
     FILE_NAME,
@@ -72,6 +73,14 @@ def parse_size(text: str) -> tuple[int, int]:
     return size
 
 
+def _offset(text: str) -> tuple[float, float]:
+    try:
+        north, east = (float(part) for part in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: N,E in m") from exc
+    return north, east
+
+
 def run_plot(args: argparse.Namespace) -> int:
     """Draw LOG into a PNG."""
     source = Path(args.log)
@@ -81,6 +90,14 @@ def run_plot(args: argparse.Namespace) -> int:
     record = load_record(source)
     plot.draw(record, out, args.title or source.name, args.size)
     print(f"wrote {out} ({args.size[0]}x{args.size[1]} px)")
+    if record.has("north_m"):
+        track_out = out.with_name(out.stem + "-track.png")
+        planned = (track_plot.planned_points(read_mission(Path(args.mission)))
+                   if args.mission else [])
+        truth = (None if args.truth is None
+                 else track_plot.read_truth(Path(args.truth), args.truth_offset))
+        track_plot.draw_track(record, track_out, args.title or source.name, planned, truth)
+        print(f"wrote {track_out} (horizontal track)")
     return 0
 
 
@@ -110,13 +127,21 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
         return p
 
     p = parser(sub, "plot", "the paper's figure (depth, roll, pitch vs set points; pistons) "
-               "from a .tlog, a ticks.rgl or a run directory",
+               "from a .tlog, a ticks.rgl or a run directory, and with a position estimate "
+               "the horizontal track (planned, estimated, true) beside it as NAME-track.png",
                "reefglider-gcs plot logs/run-1/ticks.rgl -o depth_hold.png", run_plot)
     p.add_argument("log", metavar="LOG")
     p.add_argument("-o", "--output", metavar="FILE.png", help="default: LOG with .png")
     p.add_argument("--size", type=parse_size, default=plot.DEFAULT_SIZE_PX, metavar="WxH",
                    help="image size in pixels (default 1200x900)")
     p.add_argument("--title", help="figure title (default: the log's name)")
+    p.add_argument("--mission", metavar="FILE",
+                   help="draw this mission's local-frame waypoints on the track figure")
+    p.add_argument("--truth", metavar="FILE.csv",
+                   help="draw a SITL --truth file's track on the track figure")
+    p.add_argument("--truth-offset", type=_offset, default=(0.0, 0.0), metavar="N,E",
+                   help="add this to the truth (the start in the fix frame, m; 0.75,0.75 for "
+                        "--fixes apriltag)")
     log = sub.add_parser("log", help="per-tick log tools", description="Per-tick log tools.")
     verbs = log.add_subparsers(dest="verb", required=True, metavar="VERB")
     p = parser(verbs, "export", "export a run's per-tick log to CSV (NaN as empty cells)",

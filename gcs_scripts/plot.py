@@ -10,7 +10,9 @@ MISSION_CURRENT.seq. Only the vehicle's messages are used (the first system whos
 not a ground station's); a servo output of 0 us means "unknown" and is skipped. From a per-tick
 log: the daemon's columns (TickRecord) depth_m, target_depth_m, roll_rad, pitch_rad, yaw_rad,
 target_roll_rad, target_pitch_rad (shown in deg), cmd_fl_mm .. cmd_fr_mm (the piston commands,
-as SERVO_OUTPUT_RAW carries them) and mission_seq. Panels with no data are left out.
+as SERVO_OUTPUT_RAW carries them) and mission_seq. Panels with no data are left out. The
+horizontal position estimate (LOCAL_POSITION_NED x, y; est_north_m, est_east_m) is kept for
+the track figure (gcs_scripts.track_plot).
 
 matplotlib is the optional extra `plot`, imported only when a figure is drawn.
 """
@@ -129,6 +131,9 @@ def _add_message(record: FlightRecord, msg: mavlink.MAVLink_message, t_s: float)
                                                                (us - PWM_ZERO_US) / PWM_US_PER_MM)
     elif kind == "MISSION_CURRENT":
         record.mark_item(t_s, int(msg.seq))
+    elif kind == "LOCAL_POSITION_NED":
+        record.trace("north_m").add(t_s, float(msg.x))
+        record.trace("east_m").add(t_s, float(msg.y))
 
 
 # Per-tick log column (the daemon's TickRecord) -> (trace name, factor to the trace's unit).
@@ -141,6 +146,8 @@ _TICK_COLUMNS: dict[str, tuple[str, float]] = {
     "target_roll_rad": ("target_roll_deg", math.degrees(1.0)),
     "target_pitch_rad": ("target_pitch_deg", math.degrees(1.0)),
     **{f"cmd_{n.lower()}_mm": (f"piston_{n.lower()}_mm", 1.0) for n in PISTONS},
+    "est_north_m": ("north_m", 1.0),
+    "est_east_m": ("east_m", 1.0),
 }
 
 
