@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_scripts import plot, track_plot
+from gcs_scripts import plot, track_plot, transect_cmd
 from gcs_scripts.formats import read_mission
 from gcs_scripts.link import GcsError
 from gcs_scripts.ticklog import (
@@ -73,14 +73,6 @@ def parse_size(text: str) -> tuple[int, int]:
     return size
 
 
-def _offset(text: str) -> tuple[float, float]:
-    try:
-        north, east = (float(part) for part in text.split(","))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{text!r}: N,E in m") from exc
-    return north, east
-
-
 def run_plot(args: argparse.Namespace) -> int:
     """Draw LOG into a PNG."""
     source = Path(args.log)
@@ -139,7 +131,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
                    help="draw this mission's local-frame waypoints on the track figure")
     p.add_argument("--truth", metavar="FILE.csv",
                    help="draw a SITL --truth file's track on the track figure")
-    p.add_argument("--truth-offset", type=_offset, default=(0.0, 0.0), metavar="N,E",
+    p.add_argument("--truth-offset", type=transect_cmd.number_pair, default=(0.0, 0.0), metavar="N,E",
                    help="add this to the truth (the start in the fix frame, m; 0.75,0.75 for "
                         "--fixes apriltag)")
     log = sub.add_parser("log", help="per-tick log tools", description="Per-tick log tools.")

@@ -10,7 +10,8 @@ from gcs_scripts.formats import write_mission
 from gcs_scripts.link import GcsError
 
 
-def _pair(text: str) -> tuple[float, float]:
+def number_pair(text: str) -> tuple[float, float]:
+    """Two comma-separated numbers (an argparse type)."""
     try:
         first, second = (float(part) for part in text.split(","))
     except ValueError as exc:
@@ -29,7 +30,7 @@ def common_nav_options(p: argparse.ArgumentParser) -> None:
     """--radius and --origin, shared by goto and transect."""
     p.add_argument("--radius", type=float, default=0.0, metavar="M",
                    help="acceptance radius, m (default 0: the vehicle's NAV_ACCEPT)")
-    p.add_argument("--origin", type=_pair, metavar="LAT,LON",
+    p.add_argument("--origin", type=number_pair, metavar="LAT,LON",
                    help="the vehicle's global origin, deg (write --origin=-23.44,151.91): "
                         "latitude/longitude items (QGroundControl's map) instead of "
                         "MAV_FRAME_LOCAL_NED")
@@ -56,9 +57,9 @@ def add_transect(kinds: argparse._SubParsersAction[argparse.ArgumentParser],
         epilog="example: reefglider-gcs generate transect --from 0,0 --to 20,10 --spacing 5 "
                "--depths 3 -o reef.waypoints",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--from", dest="corner_a", type=_pair, required=True, metavar="X,Y",
+    p.add_argument("--from", dest="corner_a", type=number_pair, required=True, metavar="X,Y",
                    help="first corner, north and east from the local origin, m (the start)")
-    p.add_argument("--to", dest="corner_b", type=_pair, required=True, metavar="X,Y",
+    p.add_argument("--to", dest="corner_b", type=number_pair, required=True, metavar="X,Y",
                    help="opposite corner, m")
     p.add_argument("--spacing", type=float, required=True, metavar="M",
                    help="distance between lines, m")
@@ -74,7 +75,7 @@ def add_transect(kinds: argparse._SubParsersAction[argparse.ArgumentParser],
 def _common_nav(p: argparse.ArgumentParser) -> None:
     p.add_argument("--radius", type=float, default=0.0, metavar="M",
                    help="acceptance radius, m (default 0: the vehicle's NAV_ACCEPT)")
-    p.add_argument("--origin", type=_pair, metavar="LAT,LON",
+    p.add_argument("--origin", type=number_pair, metavar="LAT,LON",
                    help="the vehicle's global origin, deg: write latitude/longitude items "
                         "(QGroundControl's map) instead of MAV_FRAME_LOCAL_NED")
 
