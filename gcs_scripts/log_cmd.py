@@ -131,7 +131,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
                    help="draw this mission's local-frame waypoints on the track figure")
     p.add_argument("--truth", metavar="FILE.csv",
                    help="draw a SITL --truth file's track on the track figure")
-    p.add_argument("--truth-offset", type=transect_cmd.number_pair, default=(0.0, 0.0), metavar="N,E",
+    p.add_argument("--truth-offset", type=transect_cmd.number_pair, default=(0.0, 0.0),
+                   metavar="N,E",
                    help="add this to the truth (the start in the fix frame, m; 0.75,0.75 for "
                         "--fixes apriltag)")
     log = sub.add_parser("log", help="per-tick log tools", description="Per-tick log tools.")
