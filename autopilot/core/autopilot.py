@@ -930,7 +930,7 @@ class Autopilot:
             yaw_settle_s=value("MIS_YAW_SETTLE"),
             yaw_gain=value("MIS_YAW_GAIN"),
             end_action=EndAction(int(value("MIS_END_ACTION"))),
-            nav=self._positioning.nav_config() if self._positioning.has_source() else None,
+            nav=self._positioning.nav_config(),
             loiter_span_m=value("NAV_LOIT_SPAN"),
         )
 
@@ -945,6 +945,9 @@ class Autopilot:
             return Decision(False, "AUTO: no mission stored")
         measured = self._measured()
         assert measured is not None, "healthy sensors mean an estimate"
+        refusal = self._positioning.refusal(self._mission)
+        if refusal:
+            return Decision(False, f"AUTO: {refusal}")
         try:
             executor = MissionExecutor(self._mission, self._mission_config(), start_seq=first,
                                        now=measured.t_s, measured=measured.state,

@@ -71,6 +71,7 @@ from autopilot.core.mission_items import (
     check_item,
     has_position,
     item_depth_m,
+    navigates,
 )
 from autopilot.core.navigation import GlideLeg, NavConfig
 from autopilot.core.origin import GlobalOrigin
@@ -251,11 +252,10 @@ class MissionExecutor:
             check = check_item(item, len(self._items), MissionLimits())
             if not check.accepted:
                 raise MissionError(check.reason)
-            positional = has_position(item, origin is not None)
-            if (positional or item.command == MissionCommand.NAV_RETURN_TO_LAUNCH) and (
-                    config.nav is None):
-                raise MissionError(f"item {item.seq}: no position source to navigate by")
-            if positional and item.frame != Frame.LOCAL_NED and origin is None:
+            if navigates(item, origin is not None) and config.nav is None:
+                raise MissionError(f"item {item.seq}: navigation is not configured")
+            if has_position(item, origin is not None) and item.frame != Frame.LOCAL_NED and (
+                    origin is None):
                 raise MissionError(f"item {item.seq}: latitude/longitude need the global origin")
         self._end_override: EndAction | None = None
         self._config = config

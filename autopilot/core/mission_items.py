@@ -251,6 +251,11 @@ def has_position(item: MissionItem, origin_set: bool) -> bool:
     return origin_set and any(v not in (0, INT32_MAX) for v in (item.x, item.y))
 
 
+def navigates(item: MissionItem, origin_set: bool) -> bool:
+    """True when the item needs a position source: a position, or NAV_RETURN_TO_LAUNCH."""
+    return has_position(item, origin_set) or item.command == MissionCommand.NAV_RETURN_TO_LAUNCH
+
+
 def _depth_check(item: MissionItem, limits: MissionLimits) -> ItemCheck:
     depth_m = item_depth_m(item)
     if not _in(depth_m, 0.0, limits.max_depth_m):

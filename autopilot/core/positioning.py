@@ -24,8 +24,10 @@ in global frames also need the global origin.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+from autopilot.core.mission_items import navigates
 from autopilot.core.navigation import NavConfig, Objective
 from autopilot.core.origin import DEG_E7, GlobalOrigin
 from autopilot.core.params import ParamStore
@@ -38,7 +40,7 @@ from autopilot.core.position import (
     PositionEstimate,
     PositionFilter,
 )
-from autopilot.core.state import Decision
+from autopilot.core.state import Decision, MissionItem
 
 ESTIMATE_HEALTHY_SD_M = 1.0
 """The estimate counts as healthy (SYS_STATUS, EKF_STATUS_REPORT) within this 1-sigma (m)."""
@@ -145,6 +147,18 @@ class PositionKeeper:
         estimate = self.estimate()
         fixed = estimate is not None and estimate.fixed
         return fixed or self._params.value("NAV_DR_ENABLE") == 1.0
+
+    def refusal(self, items: Sequence[MissionItem]) -> str:
+        """Why a mission with these items cannot start now ("" when it can): a navigation item
+        without a position source."""
+        if self.has_source():
+            return ""
+        origin_set = self.origin() is not None
+        for item in items:
+            if navigates(item, origin_set):
+                return (f"item {item.seq} needs a position source to navigate by (no external "
+                        "fix yet and NAV_DR_ENABLE is 0)")
+        return ""
 
     def status(self) -> PositionStatus | None:
         """The position as ground stations see it; None before the first tick."""

@@ -76,7 +76,7 @@ def test_return_to_launch_ends_the_mission_and_surfaces() -> None:
 
 def test_navigation_needs_a_planner_and_global_frames_an_origin() -> None:
     wp = local(0, MissionCommand.NAV_WAYPOINT, 1.0, 0.0, 1.0)
-    with pytest.raises(MissionError, match="no position source"):
+    with pytest.raises(MissionError, match="navigation is not configured"):
         MissionExecutor([wp], MissionConfig(), start_seq=0, now=0.0, measured=at(0, 0))
     global_wp = MissionItem(0, Frame.GLOBAL_RELATIVE_ALT_INT, MissionCommand.NAV_WAYPOINT, 1, 1,
                             0.0, 0.0, 0.0, math.nan, -234_423_000, 1_519_148_000, -1.0)
