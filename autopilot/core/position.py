@@ -255,7 +255,6 @@ class _Posterior:
 @dataclass(slots=True)
 class _Entry:
     fix: Fix
-    accepted: bool = False
     posterior: _Posterior | None = None  # the state after this fix (also when rejected)
 
 
@@ -421,7 +420,6 @@ class PositionFilter:
                                                                           fix.east_m, re)
             verdict = FixVerdict.RESET
         elif yn * yn / sn + ye * ye / se > self._config.gate_sigma ** 2:
-            entry.accepted = False
             entry.posterior = _Posterior(
                 fix.t_s, predicted.north, predicted.east, predicted.fixed,
                 predicted.rejected_in_row + 1, predicted.last_fix_t_s)
@@ -430,7 +428,6 @@ class PositionFilter:
         else:
             north, east = _update(predicted.north, yn, rn), _update(predicted.east, ye, re)
             verdict = FixVerdict.ACCEPTED
-        entry.accepted = True
         entry.posterior = _Posterior(fix.t_s, north, east, True, 0, fix.t_s)
         self._anchor = entry.posterior
         return verdict
