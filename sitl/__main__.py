@@ -125,7 +125,11 @@ def _mode(text: str) -> Mode:
 
 
 def _current(text: str) -> tuple[float, float, float]:
-    north, east = _numbers(text, 2, "a current")
+    what = "a current N,E (or N,E,D) in m/s"
+    if text.count(",") == 2:
+        north, east, down = _numbers(text, 3, what)
+        return north, east, down
+    north, east = _numbers(text, 2, what)
     return north, east, 0.0
 
 
@@ -157,7 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--truth", type=Path, metavar="FILE",
                      help="write the ground truth, one CSV row per 20 ms tick")
     run.add_argument("--current", type=_current, default=(0.0, 0.0, 0.0), metavar="N,E",
-                     help="a uniform water current, north and east in m/s (default none)")
+                     help="a uniform water current, north and east (and down) in m/s, e.g. "
+                          "0,0.02 (default none)")
     run.add_argument("--fixes", choices=tuple(SOURCES), default="none",
                      help="position fixes a simulated companion sends the daemon over MAVLink: "
                           "apriltag (VISION_POSITION_ESTIMATE, 10 Hz, 2 cm, inside a 1.5 x 1.5 "
