@@ -163,12 +163,13 @@ class GlideLeg:
         Args:
             config: the planner's constants.
             target_ned: (north, east) of the target in the local frame (m).
-            top_m, bottom_m: the yo's band (m); bottom at least min_span below top.
+            top_m, bottom_m: the yo's band (m). A band thinner than min_span is widened: the
+                top raised (not above the surface), then the bottom lowered.
             acceptance_m: arrival radius (m).
         """
         self._config = config
         self._target = target_ned
-        self._top_m = max(0.0, top_m)
+        self._top_m = max(0.0, min(top_m, bottom_m - config.min_span_m))
         self._bottom_m = max(bottom_m, self._top_m + config.min_span_m)
         self._acceptance_m = acceptance_m
         self._plan: HalfCycle | None = None

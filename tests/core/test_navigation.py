@@ -122,3 +122,11 @@ def test_origin_conversions_round_trip() -> None:
     north, east = origin.local_from_global(lat, lon)
     np.testing.assert_allclose((north, east), (100.0, -50.0), atol=0.02)
     np.testing.assert_allclose((lat - origin.lat_e7) / 1e7 * 110_600, 100.0, rtol=0.01)
+
+
+def test_a_shallow_waypoint_raises_the_top_of_its_yo() -> None:
+    leg = GlideLeg(ENERGY, target_ned=(3.0, 0.0), top_m=0.5, bottom_m=0.6, acceptance_m=0.2)
+    targets = leg.step(0.0, depth_m=0.1, depth_rate_m_s=0.0, yaw_rad=0.0, position=at(0, 0))
+    assert targets.depth_m == 0.6  # the item's depth stays the bottom
+    leg.step(1.0, depth_m=0.58, depth_rate_m_s=0.03, yaw_rad=0.0, position=at(1, 0))
+    assert leg.plan is not None and leg.plan.turn_depth_m <= 0.3  # the top: 0.6 - NAV_SPAN_MIN
