@@ -175,26 +175,33 @@ class PositionKeeper:
 
     def nav_config(self) -> NavConfig:
         """The planner's constants from the parameters."""
-        value = self._params.value
-        return NavConfig(
-            glide=self._glide(),
-            tilt_max_rad=math.radians(value("NAV_TILT_MAX")),
-            rate_fast_m_s=value("NAV_RATE_FAST"),
-            rate_eco_m_s=value("NAV_RATE_ECO"),
-            objective=Objective(int(value("NAV_OPTIMISE"))),
-            top_depth_m=value("NAV_TOP_DEPTH"),
-            min_span_m=value("NAV_SPAN_MIN"),
-            acceptance_m=value("NAV_ACCEPT"),
-        )
-
-    def _glide(self) -> GlideModel:
-        value = self._params.value
-        return GlideModel(value("EST_GLIDE_X"), value("EST_GLIDE_Y"), value("EST_GLIDE_EXP"))
+        return nav_config(self._params)
 
     def _position_config(self) -> PositionConfig:
         value = self._params.value
         return PositionConfig(
-            glide=self._glide(), glide_error_frac=value("EST_GLIDE_ERR"),
+            glide=glide_model(self._params), glide_error_frac=value("EST_GLIDE_ERR"),
             glide_error_tc_s=value("EST_GLIDE_TC"),
             current_sd_m_s=value("EST_CURR_SD"), gate_sigma=value("NAV_FIX_GATE"),
         )
+
+
+def glide_model(params: ParamStore) -> GlideModel:
+    """The glide model of EST_GLIDE_X, EST_GLIDE_Y and EST_GLIDE_EXP."""
+    value = params.value
+    return GlideModel(value("EST_GLIDE_X"), value("EST_GLIDE_Y"), value("EST_GLIDE_EXP"))
+
+
+def nav_config(params: ParamStore) -> NavConfig:
+    """The planner's constants from the NAV_* parameters and the glide model."""
+    value = params.value
+    return NavConfig(
+        glide=glide_model(params),
+        tilt_max_rad=math.radians(value("NAV_TILT_MAX")),
+        rate_fast_m_s=value("NAV_RATE_FAST"),
+        rate_eco_m_s=value("NAV_RATE_ECO"),
+        objective=Objective(int(value("NAV_OPTIMISE"))),
+        top_depth_m=value("NAV_TOP_DEPTH"),
+        min_span_m=value("NAV_SPAN_MIN"),
+        acceptance_m=value("NAV_ACCEPT"),
+    )
