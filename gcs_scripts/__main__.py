@@ -1,6 +1,7 @@
 """`reefglider-gcs SUBCOMMAND`: the operator's tools (also `python -m gcs_scripts`).
 
-Every subcommand takes --connect URL, --timeout S and --source-system N, exits 0 on success
+Every subcommand takes --connect URL, --timeout S, --source-system N and --signing-key FILE
+(a vehicle that signs, see `signing_cmd`), exits 0 on success
 and otherwise prints one line saying why and exits 1 (2 for a command-line mistake).
 """
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from gcs_scripts import (
     generate_cmd,
@@ -17,6 +19,7 @@ from gcs_scripts import (
     monitor,
     navigation_cmd,
     param_cmd,
+    signing_cmd,
     vehicle_cmd,
 )
 from gcs_scripts.link import DEFAULT_SOURCE_SYSTEM, DEFAULT_TIMEOUT_S, DEFAULT_URL, GcsError
@@ -30,7 +33,7 @@ EXAMPLES = """examples:
   reefglider-gcs mission generate transect --from 0,0 --to 20,10 --spacing 5 --depths 3 \
       -o reef.waypoints
   reefglider-gcs monitor
-  reefglider-gcs plot logs/ticks.rgl -o depth_hold.png
+  reefglider-gcs plot logs/20261212-072400/log.bin -o depth_hold.png
 """
 
 
@@ -45,12 +48,15 @@ def build_parser() -> argparse.ArgumentParser:
                        f"(default {DEFAULT_TIMEOUT_S:g})")
     group.add_argument("--source-system", type=int, default=DEFAULT_SOURCE_SYSTEM, metavar="N",
                        help=f"this tool's MAVLink system id (default {DEFAULT_SOURCE_SYSTEM})")
+    group.add_argument("--signing-key", type=Path, metavar="FILE",
+                       help="sign with this key file (a passphrase or 64 hex digits, mode 0600) "
+                            "for a vehicle that signs")
     parser = argparse.ArgumentParser(
         prog="reefglider-gcs", description="ReefGlider operator tools (MAVLink, pymavlink).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in (mission_cmd, param_cmd, vehicle_cmd, navigation_cmd, monitor, log_cmd,
-                   generate_cmd):
+                   generate_cmd, signing_cmd):
         module.add_parsers(sub, common)
     return parser
 

@@ -13,9 +13,12 @@ from pathlib import Path
 
 from autopilot.core.state import Mode
 from autopilot.errors import VehicleFileError
+from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
+from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
+from sitl.firmware_mcu import FirmwareError
 from sitl.fix_sources import SOURCES
 from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
@@ -24,11 +27,10 @@ from sitl.runner import (
     DEFAULT_GCS_URL,
     DEFAULT_LOG_DIR,
     DaemonChoice,
+    McuChoice,
     RunnerConfig,
     run,
 )
-
-WATER_DENSITY_KG_M3 = {"fresh": 997.0, "salt": 1025.0}
 
 EPILOG = """examples:
   reefglider-sitl                                   floating at the surface, real time, Ctrl-C stops
@@ -36,6 +38,8 @@ EPILOG = """examples:
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
+  reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
+                                                    the real firmware core as the MCU
 """
 
 
@@ -80,13 +84,10 @@ def _probability(text: str) -> float:
 
 
 def _water(text: str) -> float:
-    if text in WATER_DENSITY_KG_M3:
-        return WATER_DENSITY_KG_M3[text]
-    value = _number(text)
-    if not 900.0 <= value <= 1100.0:
-        raise argparse.ArgumentTypeError(f"{text!r}: use fresh, salt, or a density in "
-                                         "900..1100 kg/m^3")
-    return value
+    try:
+        return parse_water_density(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -154,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="simulated seconds to run, then exit 0 (default: until Ctrl-C)")
     run.add_argument("--vehicle", type=Path, metavar="FILE",
                      help="vehicle TOML (default: the packaged reefglider.toml)")
-    run.add_argument("--water", type=_water, default=997.0, metavar="fresh|salt|KG_M3",
+    run.add_argument("--water", type=_water, default=FRESH_WATER_KG_M3, metavar="fresh|salt|KG_M3",
                      help="water density: fresh 997, salt 1025, or kg/m^3 (default fresh)")
     run.add_argument("--start-depth", type=_non_negative, metavar="M",
                      help="starting depth in m (default: floating at the surface)")
@@ -167,6 +168,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="position fixes a simulated companion sends the daemon over MAVLink: "
                           "apriltag (VISION_POSITION_ESTIMATE, 10 Hz, 2 cm, inside a 1.5 x 1.5 "
                           "x 3 m tank), usbl (GPS_INPUT, 1 Hz, 0.3 m, 1 s late), none (default)")
+    run.add_argument("--mcu", type=McuChoice, choices=list(McuChoice), default=McuChoice.EMULATOR,
+                     metavar="emulator|firmware",
+                     help="the microcontroller: the Python emulator (default), or the real "
+                          "firmware core built for Linux (firmware/, built on first use)")
     who = parser.add_mutually_exclusive_group()
     who.add_argument("--no-autopilot", action="store_true",
                      help="start no daemon: print the pty path and wait for one started by hand")
@@ -230,7 +235,8 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         hardware=tuple(args.fault), fixes=args.fixes, current_ned_m_s=args.current,
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
-        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions)
+        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
+        mcu=args.mcu)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -244,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     try:
         return asyncio.run(run(config, lambda line: print(line, flush=True)))
-    except (VehicleFileError, OSError) as exc:
+    except (VehicleFileError, OSError, FirmwareError) as exc:
         print(f"reefglider-sitl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -52,5 +52,5 @@ def test_without_a_position_source_a_navigation_mission_does_not_start() -> None
     loop.step(BOOT_S)
     assert loop.autopilot.replace_mission(loop.items).accepted  # the upload check is the GCS's
     assert loop.autopilot.request_arm(True, False).accepted
-    decision = loop.autopilot.start_mission(0, 0)
+    decision = loop.autopilot.start_mission(0)
     assert not decision.accepted and "position source" in decision.reason

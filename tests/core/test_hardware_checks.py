@@ -19,7 +19,7 @@ from autopilot.core.hardware_checks import (
     no_follow_text,
     pressure_channels,
 )
-from autopilot.core.state import (
+from autopilot.link_contract import (
     CommandFlags,
     ImuCalibration,
     McuStatus,

@@ -23,7 +23,6 @@ from autopilot.core.position import Fix, FixVerdict, PositionEstimate
 from autopilot.core.positioning import PositionStatus
 from autopilot.core.state import (
     Decision,
-    ImuCalibration,
     MissionItem,
     Mode,
     StatusText,
@@ -31,6 +30,8 @@ from autopilot.core.state import (
     VehicleStatus,
 )
 from autopilot.errors import ParamError
+from autopilot.link_contract import ImuCalibration
+from autopilot.protocol.gcs.log_service import LogFiles, LogTransferConfig
 from autopilot.protocol.gcs.wire_extras import ExtraMessage
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 
@@ -222,8 +223,8 @@ class FakeVehicle:
         self.current = replace(self.current, mission_current=seq)
         return Decision(True)
 
-    def start_mission(self, first: int, last: int) -> Decision:
-        self.calls.append(("start_mission", (first, last)))
+    def start_mission(self, first: int) -> Decision:
+        self.calls.append(("start_mission", (first,)))
         if not self.mission:
             return Decision(False, "no mission")
         self.current = replace(self.current, mode=Mode.AUTO, mission_current=first)
@@ -312,10 +313,12 @@ class Harness:
     """An endpoint, a fake vehicle and fake ground stations on a float clock."""
 
     def __init__(self, *gcs: FakeGcs, vehicle: FakeVehicle | None = None,
-                 identity: VehicleIdentity = IDENTITY) -> None:
+                 identity: VehicleIdentity = IDENTITY, log_files: LogFiles | None = None,
+                 log_transfer: LogTransferConfig | None = None) -> None:
         self.vehicle = vehicle if vehicle is not None else FakeVehicle()
         self.now = 0.0
-        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now)
+        self.endpoint = GcsEndpoint(self.vehicle, identity, now=self.now, log_files=log_files,
+                                    log_transfer=log_transfer)
         self.gcs = {g.channel: g for g in gcs}
         self.bytewise = False
         for g in gcs:

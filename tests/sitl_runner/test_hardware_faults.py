@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.core.state import CommandFlags, PistonCommand, SensorFrame
+from autopilot.link_contract import CommandFlags, PistonCommand, SensorFrame
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.mcu_link import McuLink, SensorFrameReceived, TickGap
 from sitl.__main__ import build_parser, config_from_args

@@ -52,6 +52,7 @@ from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, Stre
 from autopilot.protocol.gcs.telemetry import (
     BUILDERS,
     ORIGIN_MESSAGES,
+    STANDARD_MODES,
     Snapshot,
     mission_current,
 )
@@ -176,7 +177,8 @@ def mode_from_set_mode(base_mode: float, custom_mode: float, sub_mode: float) ->
 
 _MODE_NUMBERS = frozenset(int(mode) for mode in Mode)
 
-_STANDARD_TO_MODE: dict[int, Mode] = {4: Mode.ALT_HOLD, 5: Mode.SURFACE, 6: Mode.AUTO}
+_STANDARD_TO_MODE: dict[int, Mode] = {standard: mode for mode, standard in STANDARD_MODES.items()}
+"""MAV_CMD_DO_SET_STANDARD_MODE's modes: the inverse of what HEARTBEAT-side reports say."""
 
 
 class CommandService:
@@ -298,11 +300,11 @@ class CommandService:
         return _decided(self._vehicle.request_mode(mode), MavResult.DENIED)
 
     def _mission_start(self, request: CommandRequest, now: float) -> Outcome:
-        first, last = _as_int(request.param(1)), _as_int(request.param(2))
-        if first is None or last is None:
-            return Outcome(MavResult.DENIED, "MISSION_START items must be whole numbers")
+        first = _as_int(request.param(1))  # param2, the last item, is not used (ArduPilot's way)
+        if first is None:
+            return Outcome(MavResult.DENIED, "MISSION_START's first item must be a whole number")
         self._context.intended_mode = Mode.AUTO
-        return _decided(self._vehicle.start_mission(first, last), MavResult.DENIED)
+        return _decided(self._vehicle.start_mission(first), MavResult.DENIED)
 
     def _set_mission_current(self, request: CommandRequest, now: float) -> Outcome:
         seq = _as_int(request.param(1))
