@@ -6,8 +6,9 @@ import argparse
 
 from gcs_scripts import navigation
 from gcs_scripts.link import Link, mavlink
-from gcs_scripts.mission_cmd import _progress_line, upload
+from gcs_scripts.mission_cmd import upload
 from gcs_scripts.mission_files import Item
+from gcs_scripts.progress import progress_line
 from gcs_scripts.transect_cmd import common_nav_options
 from gcs_scripts.vehicle_cmd import _command, _open
 
@@ -24,7 +25,7 @@ def run_goto(args: argparse.Namespace) -> int:
 
 
 def _upload(link: Link, items: list[Item]) -> None:
-    with _progress_line("uploading") as progress:
+    with progress_line("uploading item") as progress:
         upload(link, items, progress)
 
 
