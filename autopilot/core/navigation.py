@@ -9,8 +9,10 @@ while sinking, high side while rising.
 The planner (`plan_half_cycle`), run at every inflection from the position estimate, chooses
 for the half-cycle that starts:
 
-- the course (the bearing to the target) and the tilt direction in the vehicle's frame that
-  glides along it (the glide is faster along x than y, so the tilt leans towards y);
+- the course (the bearing to the target, crabbed into the estimated current's part across it
+  so that the track over the ground keeps to the bearing) and the tilt direction in the
+  vehicle's frame that glides along it (the glide is faster along x than y, so the tilt leans
+  towards y);
 - the tilt angle, the depth at which to inflect and the vertical rate, by the objective:
   * LEAST_TIME: the fastest rate (NAV_RATE_FAST) and the largest tilt (NAV_TILT_MAX); when the
     target is closer than a full half-cycle goes, the half-cycle is cut short so that it ends
@@ -41,6 +43,8 @@ STEER_PERIOD_S = 5.0
 MIN_TILT_RAD = math.radians(0.5)
 INFLECT_BAND_M = 0.05
 """A half-cycle inflects this close to its turning depth (m)."""
+CRAB_ITERATIONS = 4
+"""Fixed-point steps of the crab angle (the glide's speed depends on its direction)."""
 TILT_ONSET = 0.3
 """The tilt is set once the vertical speed reaches this fraction of the rate, the right way."""
 
@@ -85,9 +89,12 @@ class HalfCycle:
         descending: sinking (True) or rising.
         turn_depth_m: depth at which it inflects (m).
         tilt_rad: tilt from level (rad).
-        course_rad: world bearing it glides along (rad from north).
+        course_rad: world bearing it glides along through the water (rad from north).
         roll_rad, pitch_rad: the attitude that glides there.
         rate_m_s: vertical rate (m/s, a magnitude).
+        bearing_rad: world bearing to the target when planned (rad): with a current across it
+            the course through the water is crabbed into the current so that the track over
+            the ground keeps to the bearing.
     """
 
     descending: bool
@@ -97,11 +104,13 @@ class HalfCycle:
     roll_rad: float
     pitch_rad: float
     rate_m_s: float
+    bearing_rad: float
 
 
 def plan_half_cycle(
     config: NavConfig, *, distance_m: float, course_rad: float, yaw_rad: float, depth_m: float,
     top_m: float, bottom_m: float, descending: bool,
+    current_ne_m_s: tuple[float, float] = (0.0, 0.0),
 ) -> HalfCycle:
     """Plan the half-cycle that starts now (see the module docstring).
 
@@ -113,10 +122,30 @@ def plan_half_cycle(
         depth_m: depth now (m).
         top_m, bottom_m: the yo's depth band (m).
         descending: the half-cycle sinks towards bottom_m (else rises towards top_m).
+        current_ne_m_s: the estimated water current (m/s); its part across the bearing is
+            crabbed into (the wind triangle), all of the glide's speed when it is stronger.
 
     Returns:
         The plan.
     """
+    north, east = current_ne_m_s
+    across = -north * math.sin(course_rad) + east * math.cos(course_rad)
+    crabbed = course_rad
+    plan = _plan(config, distance_m, crabbed, yaw_rad, depth_m, top_m, bottom_m, descending)
+    for _ in range(CRAB_ITERATIONS if across else 0):  # the speed depends on the direction
+        speed = plan.rate_m_s * config.glide.ratio(
+            math.tan(plan.tilt_rad), config.glide.tilt_direction_for(crabbed - yaw_rad))
+        if speed <= 0.0:
+            break
+        crabbed = course_rad - math.asin(max(-1.0, min(1.0, across / speed)))
+        plan = _plan(config, distance_m, crabbed, yaw_rad, depth_m, top_m, bottom_m, descending,
+                     bearing_rad=course_rad)
+    return plan
+
+
+def _plan(config: NavConfig, distance_m: float, course_rad: float, yaw_rad: float,
+          depth_m: float, top_m: float, bottom_m: float, descending: bool,
+          bearing_rad: float | None = None) -> HalfCycle:
     glide = config.glide
     direction = glide.tilt_direction_for(course_rad - yaw_rad)
     available_m = max(bottom_m - depth_m if descending else depth_m - top_m, config.min_span_m)
@@ -134,7 +163,8 @@ def plan_half_cycle(
         tilt = max(MIN_TILT_RAD, math.atan((k_wanted / k_unit) ** (1.0 / glide.exponent)))
     roll, pitch = tilt_attitude(tilt, direction, descending)
     turn = depth_m + span_m if descending else depth_m - span_m
-    return HalfCycle(descending, max(0.0, turn), tilt, course_rad, roll, pitch, rate)
+    return HalfCycle(descending, max(0.0, turn), tilt, course_rad, roll, pitch, rate,
+                     course_rad if bearing_rad is None else bearing_rad)
 
 
 @dataclass(frozen=True, slots=True)
@@ -213,14 +243,17 @@ class GlideLeg:
         north, east = position.north_m, position.east_m
         course = math.atan2(self._target[1] - east, self._target[0] - north)
         plan = self._plan
+        current = (position.current_n_m_s, position.current_e_m_s)
         if plan is None:
             middle = 0.5 * (self._top_m + self._bottom_m)
-            self._replan(now, distance, course, yaw_rad, depth_m, descending=depth_m < middle)
+            self._replan(now, distance, course, yaw_rad, depth_m, current,
+                         descending=depth_m < middle)
         elif self._at_turn(plan, depth_m):
             self.inflections += 1
-            self._replan(now, distance, course, yaw_rad, depth_m, descending=not plan.descending)
+            self._replan(now, distance, course, yaw_rad, depth_m, current,
+                         descending=not plan.descending)
         elif self._missing(plan, distance, course) and now - self._steered_s >= STEER_PERIOD_S:
-            self._steer(now, distance, course, yaw_rad, depth_m, plan)
+            self._steer(now, distance, course, yaw_rad, depth_m, current, plan)
         plan = self._plan
         assert plan is not None, "a leg always has a plan after its first step"
         sense = 1.0 if plan.descending else -1.0
@@ -238,24 +271,26 @@ class GlideLeg:
     def _missing(self, plan: HalfCycle, distance_m: float, course_rad: float) -> bool:
         """True when gliding on along the plan's course would miss the target by more than
         half the acceptance radius."""
-        error = math.remainder(course_rad - plan.course_rad, 2.0 * math.pi)
+        error = math.remainder(course_rad - plan.bearing_rad, 2.0 * math.pi)
         return distance_m * abs(math.sin(error)) > 0.5 * self._acceptance_m or abs(error) > 1.5
 
     def _replan(self, now: float, distance: float, course: float, yaw_rad: float,
-                depth_m: float, *, descending: bool) -> None:
+                depth_m: float, current: tuple[float, float], *, descending: bool) -> None:
         self._plan = plan_half_cycle(
             self._config, distance_m=distance, course_rad=course, yaw_rad=yaw_rad,
-            depth_m=depth_m, top_m=self._top_m, bottom_m=self._bottom_m, descending=descending)
+            depth_m=depth_m, top_m=self._top_m, bottom_m=self._bottom_m, descending=descending,
+            current_ne_m_s=current)
         self._tilted = False
         self._steered_s = now
 
     def _steer(self, now: float, distance: float, course: float, yaw_rad: float, depth_m: float,
-               plan: HalfCycle) -> None:
+               current: tuple[float, float], plan: HalfCycle) -> None:
         """A new course inside the half-cycle: same sense and turning depth."""
         fresh = plan_half_cycle(
             self._config, distance_m=distance, course_rad=course, yaw_rad=yaw_rad,
             depth_m=depth_m, top_m=self._top_m, bottom_m=self._bottom_m,
-            descending=plan.descending)
-        self._plan = HalfCycle(plan.descending, plan.turn_depth_m, fresh.tilt_rad, course,
-                               fresh.roll_rad, fresh.pitch_rad, plan.rate_m_s)
+            descending=plan.descending, current_ne_m_s=current)
+        self._plan = HalfCycle(plan.descending, plan.turn_depth_m, fresh.tilt_rad,
+                               fresh.course_rad, fresh.roll_rad, fresh.pitch_rad, plan.rate_m_s,
+                               fresh.bearing_rad)
         self._steered_s = now

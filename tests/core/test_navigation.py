@@ -130,3 +130,17 @@ def test_a_shallow_waypoint_raises_the_top_of_its_yo() -> None:
     assert targets.depth_m == 0.6  # the item's depth stays the bottom
     leg.step(1.0, depth_m=0.58, depth_rate_m_s=0.03, yaw_rad=0.0, position=at(1, 0))
     assert leg.plan is not None and leg.plan.turn_depth_m <= 0.3  # the top: 0.6 - NAV_SPAN_MIN
+
+
+def test_a_current_across_the_bearing_is_crabbed_into() -> None:
+    still = plan_half_cycle(ENERGY, distance_m=10.0, course_rad=0.0, yaw_rad=0.0, depth_m=0.5,
+                            top_m=0.5, bottom_m=2.5, descending=True)
+    crabbed = plan_half_cycle(ENERGY, distance_m=10.0, course_rad=0.0, yaw_rad=0.0,
+                              depth_m=0.5, top_m=0.5, bottom_m=2.5, descending=True,
+                              current_ne_m_s=(0.0, 0.01))  # 1 cm/s to the east
+    assert still.course_rad == 0.0 and crabbed.bearing_rad == 0.0
+    assert crabbed.course_rad < 0.0  # into the current: west of north
+    north, east = glide_velocity_ned(GLIDE, crabbed.rate_m_s, crabbed.roll_rad,
+                                     crabbed.pitch_rad, 0.0)
+    np.testing.assert_allclose(east + 0.01, 0.0, atol=1e-5)  # over the ground: due north
+    assert north > 0.0
