@@ -17,6 +17,7 @@ from gcs_scripts import (
     log_cmd,
     mission_cmd,
     monitor,
+    navigation_cmd,
     param_cmd,
     signing_cmd,
     vehicle_cmd,
@@ -28,6 +29,9 @@ EXAMPLES = """examples:
   reefglider-gcs generate depth-steps -o depth_hold.toml
   reefglider-gcs mission upload missions/depth_hold.toml
   reefglider-gcs arm && reefglider-gcs start
+  reefglider-gcs goto 10 0 --depth 3
+  reefglider-gcs mission generate transect --from 0,0 --to 20,10 --spacing 5 --depths 3 \
+      -o reef.waypoints
   reefglider-gcs monitor
   reefglider-gcs plot logs/20261212-072400/log.bin -o depth_hold.png
 """
@@ -51,8 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="reefglider-gcs", description="ReefGlider operator tools (MAVLink, pymavlink).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (mission_cmd, param_cmd, vehicle_cmd, monitor, log_cmd, generate_cmd,
-                   signing_cmd):
+    for module in (mission_cmd, param_cmd, vehicle_cmd, navigation_cmd, monitor, log_cmd,
+                   generate_cmd, signing_cmd):
         module.add_parsers(sub, common)
     return parser
 

@@ -17,6 +17,7 @@ from autopilot.core.estimation import Estimate
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.health import Health
 from autopilot.core.modes import TRAITS
+from autopilot.core.positioning import PositionStatus
 from autopilot.core.setpoints import Targets
 from autopilot.core.state import Mode, SystemState, VehicleStatus
 from autopilot.link_contract import PistonCommand, Quad, SensorFrame
@@ -106,6 +107,13 @@ class TickRecord:
     ctrl_type: int
     hovering: int
     mission_seq: int
+    est_north_m: float
+    est_east_m: float
+    est_north_sd_m: float
+    est_east_sd_m: float
+    est_vn_m_s: float
+    est_ve_m_s: float
+    est_fixed: int
 
     @classmethod
     def columns(cls) -> tuple[str, ...]:
@@ -147,6 +155,7 @@ class Snapshot:
         battery_full_v: BATT_FULL_VOLT (100 %).
         controller: CTRL_TYPE.
         hovering: the hover latch is closed.
+        position: the horizontal position (None before the first frame).
     """
 
     frame: SensorFrame | None
@@ -166,6 +175,7 @@ class Snapshot:
     battery_full_v: float
     controller: int
     hovering: bool
+    position: PositionStatus | None
 
 
 def status_of(snapshot: Snapshot) -> VehicleStatus:
@@ -213,6 +223,7 @@ def status_of(snapshot: Snapshot) -> VehicleStatus:
         failsafes=tuple(f.name for f in snapshot.failsafes),
         mission_current=snapshot.mission_current,
         mission_paused=snapshot.mission_paused,
+        position=snapshot.position,
     )
 
 
@@ -268,7 +279,20 @@ def record_of(
         cmd_flags=int(command.flags), mode=int(snapshot.mode), armed=int(snapshot.armed),
         failsafe_bits=snapshot.failsafe_bits, ctrl_type=snapshot.controller,
         hovering=int(snapshot.hovering), mission_seq=status.mission_current,
+        **_position_columns(snapshot.position),
+        est_fixed=int(snapshot.position is not None and snapshot.position.estimate.fixed),
     )
+
+
+def _position_columns(position: PositionStatus | None) -> dict[str, float]:
+    """The TickRecord's est_* float columns (NaN before the first tick)."""
+    names = ("est_north_m", "est_east_m", "est_north_sd_m", "est_east_sd_m", "est_vn_m_s",
+             "est_ve_m_s")
+    if position is None:
+        return dict.fromkeys(names, math.nan)
+    e = position.estimate
+    values = (e.north_m, e.east_m, e.north_sd_m, e.east_sd_m, e.vn_m_s, e.ve_m_s)
+    return dict(zip(names, values, strict=True))
 
 
 def _or_nan(value: float | None) -> float:

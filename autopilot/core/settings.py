@@ -21,6 +21,7 @@ from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
 from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
+from autopilot.core.positioning import nav_config
 from autopilot.core.setpoints import Limits
 from autopilot.model.allocation import AllocationWeights
 from autopilot.model.vehicle import VehicleModel
@@ -115,6 +116,8 @@ class Settings:
                 yaw_settle_s=value("MIS_YAW_SETTLE"),
                 yaw_gain=value("MIS_YAW_GAIN"),
                 end_action=EndAction(int(value("MIS_END_ACTION"))),
+                nav=nav_config(params),
+                loiter_span_m=value("NAV_LOIT_SPAN"),
             ),
             hover=HoverBands(value("HOVER_BAND"), value("HOVER_ATT_BAND"), value("HOVER_TIME")),
             limits=Limits(

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from autopilot.core.estimation import Estimate
 from autopilot.core.mission import MissionExecutor
 from autopilot.core.mission_types import EndAction, Measured, MissionConfig, shape_depth_reference
+from autopilot.core.origin import GlobalOrigin
+from autopilot.core.position import PositionEstimate
 from autopilot.core.setpoints import Limits, Targets
 from autopilot.core.state import Decision, MissionItem, Severity, StatusText
 from autopilot.errors import MissionError
@@ -34,11 +36,12 @@ class Now:
     state: Measured
 
 
-def now_of(estimate: Estimate | None) -> Now | None:
+def now_of(estimate: Estimate | None, position: PositionEstimate | None = None) -> Now | None:
     """The executor's view of the vehicle, or None before the first frame."""
     if estimate is None:
         return None
-    measured = Measured(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad, estimate.yaw_rad)
+    measured = Measured(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad, estimate.yaw_rad,
+                        estimate.depth_rate_m_s, position)
     return Now(estimate.t_s, measured)
 
 
@@ -124,9 +127,10 @@ class MissionSupervisor:
         self._current = seq
         return Decision(True)
 
-    def start(self, first: int, config: MissionConfig, now: Now
-              ) -> tuple[Decision, list[StatusText]]:
-        """Run the stored mission afresh from `first` (an active one is dropped first).
+    def start(self, first: int, config: MissionConfig, now: Now,
+              origin: GlobalOrigin | None = None) -> tuple[Decision, list[StatusText]]:
+        """Run the stored mission afresh from `first` (an active one is dropped first);
+        `origin` places its global-frame navigation items.
 
         Returns:
             Accepted or refused (nothing changed), and the operator messages.
@@ -135,7 +139,7 @@ class MissionSupervisor:
             return Decision(False, "AUTO: no mission stored"), []
         try:
             executor = MissionExecutor(self._items, config, start_seq=first, now=now.t_s,
-                                       measured=now.state)
+                                       measured=now.state, origin=origin)
         except MissionError as err:
             return Decision(False, f"AUTO: {err}"), []
         messages = [message for message in (self.drop("stopped"),) if message is not None]

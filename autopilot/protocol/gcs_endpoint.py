@@ -14,6 +14,8 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.position_service`: VISION_POSITION_ESTIMATE, ODOMETRY, GPS_INPUT (external fixes) and
+  SET_GPS_GLOBAL_ORIGIN.
 - `gcs.log_service`: LOG_REQUEST_LIST / _DATA / _END, LOG_ERASE (the runs' log.bin files).
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
@@ -72,6 +74,7 @@ from autopilot.protocol.gcs.log_service import (
 )
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
+from autopilot.protocol.gcs.position_service import PositionService
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.signing import SigningService
@@ -182,6 +185,8 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._positions = PositionService(vehicle, self._outbox, self._notify,
+                                          lambda: self._snapshot(self._vehicle.status()))
         self._logs = LogService(log_files or NO_LOGS, self._outbox, self._notify,
                                 lambda: self._vehicle.status().armed,
                                 log_transfer or LogTransferConfig())
@@ -371,8 +376,12 @@ class GcsEndpoint:
 
     def _limits(self) -> MissionLimits:
         params = self._vehicle.params
-        return MissionLimits.from_params(
+        position = self._vehicle.status().position
+        limits = MissionLimits.from_params(
             lambda name: params.value(name) if params.index_of(name) is not None else None)
+        return replace(
+            limits, position_source=position is not None and position.source,
+            origin_set=position is not None and position.origin is not None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:
         self._texts_sent.append(text)
@@ -555,6 +564,18 @@ class GcsEndpoint:
         decision = self._vehicle.set_guided_target(roll_rad=roll, pitch_rad=pitch)
         self._guided_result(partner, decision.accepted, decision.reason)
 
+    def _on_vision_position(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.vision_position_estimate(partner, message)
+
+    def _on_odometry(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.odometry(partner, message)
+
+    def _on_gps_input(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.gps_input(partner, message)
+
+    def _on_set_origin(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.set_gps_global_origin(partner, message)
+
     def _on_setup_signing(self, partner: Partner, message: Any, now: float) -> None:
         self._notify(partner, self._signing.setup(message, self._vehicle.status().armed, now))
 
@@ -612,6 +633,10 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE: GcsEndpoint._on_vision_position,
+    mavlink.MAVLINK_MSG_ID_ODOMETRY: GcsEndpoint._on_odometry,
+    mavlink.MAVLINK_MSG_ID_GPS_INPUT: GcsEndpoint._on_gps_input,
+    mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: GcsEndpoint._on_set_origin,
     mavlink.MAVLINK_MSG_ID_SETUP_SIGNING: GcsEndpoint._on_setup_signing,
     mavlink.MAVLINK_MSG_ID_LOG_REQUEST_LIST: GcsEndpoint._on_log_request_list,
     mavlink.MAVLINK_MSG_ID_LOG_REQUEST_DATA: GcsEndpoint._on_log_request_data,

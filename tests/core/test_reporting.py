@@ -25,7 +25,7 @@ def _snapshot(**changes: object) -> Snapshot:
         mode=Mode.ALT_HOLD, armed=True, targets=Targets(1.5, 0.0, 0.1),
         command=PistonCommand(500, (40.0, 41.0, 42.0, 43.0), CommandFlags.ARMED), failsafes=(),
         failsafe_bits=0, acting=False, health=HEALTHY, mission_current=2, mission_paused=False,
-        battery_empty_v=10.0, battery_full_v=12.6, controller=1, hovering=False,
+        battery_empty_v=10.0, battery_full_v=12.6, controller=1, hovering=False, position=None,
     )
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
 

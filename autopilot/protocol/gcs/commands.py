@@ -51,6 +51,7 @@ from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
 from autopilot.protocol.gcs.telemetry import (
     BUILDERS,
+    ORIGIN_MESSAGES,
     STANDARD_MODES,
     Snapshot,
     mission_current,
@@ -358,6 +359,9 @@ class CommandService:
             if asked is None or not 0 <= asked <= _MESSAGE_ID_MAX:
                 return []
             return [self._interval_message(request.partner, asked)]
+        if msg_id in ORIGIN_MESSAGES:
+            message = ORIGIN_MESSAGES[msg_id](self._context.snapshot())
+            return None if message is None else [message]
         builder = BUILDERS.get(msg_id)
         if builder is None:
             return None
