@@ -21,6 +21,8 @@ from typing import Any
 
 import pytest
 
+from autopilot.core.autopilot import TickRecord
+from gcs_scripts.binlog import read_binlog
 from gcs_scripts.formats import read_mission
 from gcs_scripts.log_cmd import load_record
 from gcs_scripts.mission_files import Item, write_plan
@@ -190,11 +192,13 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 
 def test_plot_of_the_run_writes_the_figure(vehicle: SitlVehicle, tmp_path: Path) -> None:
-    """The run's log folder (the daemon writes ticks.rgl and gcs.tlog there, flushed each
-    second) gives a PNG of the documented size; the tick log holds every panel's data, and a
-    .tlog plot takes --size."""
+    """The run's log folder (the daemon writes log.bin and gcs.tlog there, flushed each
+    second) gives a PNG of the documented size; the tick log holds every panel's data and
+    every column of the tick record, and a .tlog plot takes --size."""
     runs = [p for p in vehicle.log_dir.iterdir() if p.is_dir()]
     assert len(runs) == 1, runs
+    ticks = read_binlog(runs[0] / "log.bin")
+    assert ticks.columns == TickRecord.columns() and len(ticks.data) > 50
     record = load_record(runs[0])
     missing = [name for name in ("depth_m", "target_depth_m", "roll_deg", "target_roll_deg",
                                  "pitch_deg", "target_pitch_deg", "yaw_deg", "piston_fl_mm",
