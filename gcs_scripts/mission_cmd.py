@@ -20,6 +20,7 @@ from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
 from gcs_scripts.mission_files import Item, MissionFileError, describe
 from gcs_scripts.progress import Progress, progress_line
 from gcs_scripts.setpoints import explain
+from gcs_scripts.signing_cmd import signing_key
 
 MISSION_TYPE = mavlink.MAV_MISSION_TYPE_MISSION
 
@@ -160,7 +161,7 @@ def clear(link: Link) -> None:
 
 
 def _open(args: argparse.Namespace) -> Link:
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     link.wait_vehicle()
     return link
 

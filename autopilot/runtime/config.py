@@ -27,6 +27,10 @@ DEFAULT_LOG_MAX_MB = 2000.0  # about 25 hours of log.bin at 1.3 MB/min
 DEFAULT_LOG_RATE_KB_S = 200.0
 
 
+SIGNING_KEY_FILE = "signing.key"
+"""The signing key file's name in the data directory (without --signing-key)."""
+
+
 class ConfigError(AutopilotError):
     """A command-line value that cannot be used; the message says which and why."""
 
@@ -87,6 +91,8 @@ class Config:
             oldest runs are removed first, never the current one.
         log_rate_kb_s: the most log download over MAVLink may take, per ground station, kB/s
             (it slows down by itself when the ground station loses data).
+        signing_key_file: the MAVLink 2 signing key file, or None for `signing.key` in the
+            data directory (`runtime.signing_files`).
     """
 
     serial: SerialSpec
@@ -98,6 +104,13 @@ class Config:
     mcu_timeout_s: float = 0.3
     log_max_mb: float | None = DEFAULT_LOG_MAX_MB
     log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
+    signing_key_file: Path | None = None
+
+    @property
+    def signing_key_path(self) -> Path:
+        """The key file in use."""
+        return self.data_dir / SIGNING_KEY_FILE if self.signing_key_file is None \
+            else self.signing_key_file
 
 
 _HINTS = {
