@@ -225,7 +225,8 @@ class Daemon:
 
         self.binlog = BinLog(run_dir / BINLOG_NAME,
                              dataflash.TickLayout(dataflash.record_columns(TickRecord)),
-                             dataflash.Build(identity.sw_version, identity.git_hash))
+                             dataflash.Build(identity.sw_version, identity.git_hash),
+                             lambda: self._clock.now() + self._clock.unix_offset_s)
         max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
         self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
                                 max_bytes, self._tell_operator)

@@ -23,7 +23,11 @@ What a file holds, in order:
   into `XTR2`, `XTR3` ... when full), with its field name and unit derived from its name, so a
   column added to `TickRecord` reaches the log without an edit here;
 - events when they happen: MODE on a mode change, EV (10 armed, 11 disarmed) when the armed
-  state changes, PARM when a parameter changes, MSG for every text the vehicle sends.
+  state changes, PARM when a parameter changes, MSG for every text the vehicle sends;
+- with the first tick, one GPS record (Status 0: no fix) holding the vehicle computer's clock
+  as GPS week and milliseconds of week: DataFlash readers take a log's wall-clock time from GPS
+  records, so MAVExplorer and mavlogdump.py show the real date and time; without one, DFReader
+  also reads the whole file looking for one before it returns the first record.
 
 A record never spans a flush, and a cut file (a power cut) loses at most the record being
 written: `DFReader` reads every whole record before the cut.
@@ -137,8 +141,13 @@ VER = _event(136, "VER", ("BT", "B", "-", "-"), ("BST", "H", "-", "-"), ("Maj", 
              ("BU", "B", "-", "-"), ("FV", "B", "-", "-"))
 TCOL = _event(137, "TCOL", ("Msg", "n", "-", "-"), ("Field", "N", "-", "-"),
               ("Column", "Z", "-", "-"))
-EVENT_TYPES = (UNIT, MULT, FMTU, PARM, MSG, MODE, EV, VER, TCOL)
-"""Record types that are not tick groups (ids 129..137)."""
+GPS = _event(138, "GPS", ("Status", "B", "-", "-"), ("GMS", "I", "-", "-"),
+             ("GWk", "H", "-", "-"))
+EVENT_TYPES = (UNIT, MULT, FMTU, PARM, MSG, MODE, EV, VER, TCOL, GPS)
+"""Record types that are not tick groups (ids 129..138)."""
+GPS_EPOCH_UNIX_S = 315_964_800  # 1980-01-06 00:00:00 UTC
+GPS_LEAP_S = 18  # GPS time - UTC since 2017 (DFReader subtracts the same)
+WEEK_S = 7 * 86_400
 # The UNIT and MULT Id fields are chars in ArduPilot's logs (format `b`, read as a number).
 
 _MM = ("m", "C")
@@ -401,3 +410,10 @@ def preamble(layout: TickLayout, build: Build) -> bytes:
             name, field = layout.field_of(column)
             parts.append(pack(TCOL, 0, name.encode(), field.encode(), _text(column, 64)))
     return b"".join(parts)
+
+
+def clock_record(time_us: int, unix_s: float) -> bytes:
+    """The GPS record that maps `time_us` (vehicle time) to the computer's clock `unix_s`."""
+    gps_s = unix_s - GPS_EPOCH_UNIX_S + GPS_LEAP_S
+    week, into_week_s = divmod(gps_s, WEEK_S)
+    return pack(GPS, time_us, 0, round(into_week_s * 1000) % (WEEK_S * 1000), int(week))

@@ -131,10 +131,14 @@ class BinLog(BufferedLog):
         path: the file.
         layout: how the tick record's columns map onto record types.
         build: the software version written into VER and the first MSG.
+        unix_time: the computer's clock, Unix s, recorded with the first tick (None: not
+            recorded, and readers show times from the vehicle's boot).
     """
 
-    def __init__(self, path: Path, layout: dataflash.TickLayout, build: dataflash.Build) -> None:
+    def __init__(self, path: Path, layout: dataflash.TickLayout, build: dataflash.Build,
+                 unix_time: Callable[[], float] | None = None) -> None:
         super().__init__(path)
+        self._unix_time = unix_time
         self.layout = layout
         self._build = build
         self._previous: Sequence[float | int] | None = None
@@ -162,6 +166,8 @@ class BinLog(BufferedLog):
             if self.rows_refused == 1:
                 logger.error("tick record not logged (%s; logged once)", err)
             return
+        if self._previous is None and self._unix_time is not None:
+            self.append(dataflash.clock_record(time_us, self._unix_time()))
         self.append(events)
         self.append(data)
         self._previous = row

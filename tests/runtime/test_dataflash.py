@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import make_dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from autopilot.runtime.logs import BinLog
 from tests.closed_loop.harness import Loop
 
 BUILD = dataflash.Build((1, 2, 3), "1a2b3c4d")
+UNIX_AT_FIRST_TICK_S = 1_797_058_800.25  # 2026-12-12 07:00:00.25 UTC
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +31,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[TickRecord
     """A 12 s closed-loop run (3 s disarmed, then ALT_HOLD with a parameter change), logged."""
     loop = Loop()
     path = tmp_path_factory.mktemp("df") / "log.bin"
-    log = _open(path, loop.params)
+    log = _open(path, loop.params, unix_time=lambda: UNIX_AT_FIRST_TICK_S)
     loop.run(3.0)
     loop.arm(Mode.ALT_HOLD)
     loop.run(4.0)
@@ -47,8 +49,10 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[TickRecord
     return path, loop.records, loop.params
 
 
-def _open(path: Path, params: ParamStore, record_type: type = TickRecord) -> BinLog:
-    log = BinLog(path, dataflash.TickLayout(dataflash.record_columns(record_type)), BUILD)
+def _open(path: Path, params: ParamStore, record_type: type = TickRecord,
+          unix_time: Callable[[], float] | None = None) -> BinLog:
+    log = BinLog(path, dataflash.TickLayout(dataflash.record_columns(record_type)), BUILD,
+                 unix_time)
     log.open_with(params.values(), lambda name: params.spec(name).default)
     return log
 
@@ -110,6 +114,19 @@ def test_units_modes_build_and_texts(run: tuple[Path, list[TickRecord], Any]) ->
     assert len(texts) == 3
 
 
+def test_readers_show_the_computer_clock(run: tuple[Path, list[TickRecord], Any]) -> None:
+    path, records, _ = run
+    reader = DFReader.DFReader_binary(str(path))
+    (gps,) = [m for m in _messages(path) if m.get_type() == "GPS"]
+    assert (gps.Status, gps.TimeUS) == (0, round(records[0].t_s * 1e6))
+    first = reader.recv_match(type="EST")
+    assert first._timestamp == pytest.approx(UNIX_AT_FIRST_TICK_S, abs=1e-3)
+    while (last := reader.recv_match(type="EST")) is not None:
+        latest = last
+    assert latest._timestamp - first._timestamp == pytest.approx(
+        records[-1].t_s - records[0].t_s, abs=1e-6)
+
+
 def test_parameters_at_start_and_on_change(run: tuple[Path, list[TickRecord], Any]) -> None:
     path, records, params = run
     parms = [m for m in _messages(path) if m.get_type() == "PARM"]
@@ -133,8 +150,8 @@ def test_mavlogdump_lists_the_types_and_dumps_them(
     shown = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--show-types",
                             str(path)], capture_output=True, text=True, check=True, timeout=60)
     types = set(shown.stdout.split())
-    assert {"FMT", "FMTU", "UNIT", "MULT", "PARM", "MSG", "MODE", "VER", "TCOL", "MCU", "EST",
-            "TARG", "PIDD", "CMD", "STAT", "MISN", "FSAF"} <= types
+    assert {"FMT", "FMTU", "UNIT", "MULT", "PARM", "MSG", "MODE", "VER", "TCOL", "GPS", "MCU",
+            "EST", "TARG", "PIDD", "CMD", "STAT", "MISN", "FSAF"} <= types
     dumped = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types",
                              "EST", str(path)], capture_output=True, text=True, check=True,
                             timeout=60)
