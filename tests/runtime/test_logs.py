@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import errno
 import struct
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +43,46 @@ def test_tlog_is_read_by_pymavlink(tmp_path: Path) -> None:
     assert second.get_type() == "COMMAND_ACK" and second.command == 400
     np.testing.assert_allclose(second._timestamp, 1_797_000_000.25)
     assert reader.recv_match(blocking=False) is None
+
+
+class _FullDisk(BufferedLog):
+    """A log whose writes fail with ENOSPC while `full` is set."""
+
+    full = True
+
+    def _write(self, data: bytes) -> None:
+        if self.full:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        super()._write(data)
+
+
+def test_a_full_disk_is_told_once_and_writing_resumes_without_loss(tmp_path: Path) -> None:
+    log = _FullDisk(tmp_path / "log.bin")
+    log.open(b"head")
+    told: list[tuple[str, bool]] = []
+    flusher = LogFlusher([log], lambda text, problem: told.append((text, problem)),
+                         period_s=0.01)
+
+    async def scenario() -> None:
+        async with asyncio.TaskGroup() as group:
+            group.create_task(flusher.run())
+            for chunk in (b"a", b"b", b"c"):
+                log.append(chunk)  # the tick goes on: appending never fails
+                await _until(lambda: len(told) >= 1)
+            assert told == [("Log log.bin not written: disk full; flying goes on", True)]
+            log.full = False
+            await _until(lambda: len(told) == 2)
+            flusher.stop()
+
+    asyncio.run(asyncio.wait_for(scenario(), 10.0))
+    assert told[1] == ("Log log.bin written again", False)
+    assert (tmp_path / "log.bin").read_bytes() == b"headabc"  # kept in memory meanwhile
+
+
+async def _until(condition: Callable[[], bool]) -> None:
+    deadline = time.monotonic() + 5.0
+    while not condition() and time.monotonic() < deadline:
+        await asyncio.sleep(0.005)
 
 
 def test_flusher_writes_every_period_and_closes_on_stop(tmp_path: Path) -> None:

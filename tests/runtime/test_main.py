@@ -21,6 +21,13 @@ def test_defaults() -> None:
     assert config.vehicle_file is None
     assert config.system_id == 1
     assert config.mcu_timeout_s == 0.3
+    assert (config.log_max_mb, config.log_rate_kb_s) == (2000.0, 200.0)
+
+
+def test_log_cap_and_rate() -> None:
+    config = parse_args(["--serial", "/dev/x", "--log-max-mb", "500", "--log-rate", "30"], ENV)
+    assert (config.log_max_mb, config.log_rate_kb_s) == (500.0, 30.0)
+    assert parse_args(["--serial", "/dev/x", "--log-max-mb", "none"], ENV).log_max_mb is None
 
 
 def test_everything_given() -> None:
@@ -43,6 +50,8 @@ def test_everything_given() -> None:
      (["--serial", "/dev/x:fast"], "baud rate 'fast' is not a positive integer"),
      (["--serial", "/dev/x", "--mcu-timeout", "0.01"], "expected seconds from 0.1 to 10"),
      (["--serial", "/dev/x", "--mcu-timeout", "nan"], "expected seconds from 0.1 to 10"),
+     (["--serial", "/dev/x", "--log-max-mb", "0.5"], "expected megabytes (at least 1) or 'none'"),
+     (["--serial", "/dev/x", "--log-rate", "0"], "expected kB/s from 1 to 100000"),
      (["--gcs", "udpout:127.0.0.1:14550"], "the following arguments are required: --serial")],
 )
 def test_bad_command_lines_exit_2_with_the_reason(argv: list[str], message: str,
