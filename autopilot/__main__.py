@@ -8,6 +8,7 @@ import logging
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -30,6 +31,7 @@ from autopilot.runtime.config import (
     parse_serial_spec,
     parse_system_id,
 )
+from autopilot.runtime.teensy_port import PortNotFound, find_teensy_port
 
 T = TypeVar("T")
 
@@ -54,7 +56,9 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                     "over MAVLink 2.")
     parser.add_argument("--serial", required=True, metavar="DEVICE[:BAUD]",
                         type=_argument(parse_serial_spec),
-                        help="the MCU's serial device, e.g. /dev/ttyACM0 or /dev/ttyUSB0:115200")
+                        help="the MCU's serial device, e.g. /dev/reefglider-mcu (the udev rule's "
+                             "name), /dev/ttyACM0 or /dev/ttyUSB0:115200; auto: the one Teensy "
+                             "(USB 16c0:0483) plugged in")
     parser.add_argument("--gcs", action="append", metavar="URL",
                         type=_argument(parse_gcs_url),
                         help=f"ground-station link, repeatable: udpout:HOST:PORT, "
@@ -77,6 +81,11 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                              "the MCU-link failsafe acts (default: 0.3, fifteen 50 Hz frames; "
                              "the SITL runner passes more, since a descheduled simulator is "
                              "not a lost link)")
+    parser.add_argument("--signing-key", type=Path, metavar="FILE",
+                        help="MAVLink 2 signing key: a passphrase (its SHA-256, as MAVProxy's "
+                             "'signing setup') or 64 hex digits; mode 0600, owned by you. With "
+                             "a key, unsigned packets are refused (default: signing.key in the "
+                             "data directory, if it exists; SETUP_SIGNING writes it)")
     parser.add_argument("--log-max-mb", default=DEFAULT_LOG_MAX_MB, metavar="MB",
                         type=_argument(parse_log_max_mb),
                         help="cap on the run folders in --log-dir together: the oldest runs are "
@@ -86,18 +95,18 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                         type=_argument(parse_log_rate),
                         help="log download over MAVLink, per ground station "
                              "(default: %(default)g kB/s)")
-    parser.add_argument("--signing-key", type=Path, metavar="FILE",
-                        help="MAVLink 2 signing key: a passphrase (its SHA-256, as MAVProxy's "
-                             "'signing setup') or 64 hex digits; mode 0600, owned by you. With "
-                             "a key, unsigned packets are refused (default: signing.key in the "
-                             "data directory, if it exists; SETUP_SIGNING writes it)")
     args = parser.parse_args(list(argv))
     serial: SerialSpec = args.serial
+    if serial.device == "auto":
+        try:
+            serial = replace(serial, device=find_teensy_port())
+        except PortNotFound as err:
+            parser.error(str(err))
     gcs: list[GcsUrl] = args.gcs or [parse_gcs_url(DEFAULT_GCS_URL)]
     return Config(serial=serial, gcs=tuple(gcs), data_dir=args.data_dir, log_dir=args.log_dir,
                   vehicle_file=args.vehicle, system_id=args.sysid,
-                  mcu_timeout_s=args.mcu_timeout, log_max_mb=args.log_max_mb,
-                  log_rate_kb_s=args.log_rate, signing_key_file=args.signing_key)
+                  mcu_timeout_s=args.mcu_timeout, signing_key_file=args.signing_key,
+                  log_max_mb=args.log_max_mb, log_rate_kb_s=args.log_rate)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

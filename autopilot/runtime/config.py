@@ -87,12 +87,12 @@ class Config:
         log_dir: parent of the per-run log folders.
         system_id: MAVLink system id of the vehicle (1..254).
         mcu_timeout_s: wall-clock silence of the MCU link after which it counts as lost (s).
+        signing_key_file: the MAVLink 2 signing key file, or None for `signing.key` in the
+            data directory (`runtime.signing_files`).
         log_max_mb: cap on the run folders under log_dir together, MB (None: no cap); the
             oldest runs are removed first, never the current one.
         log_rate_kb_s: the most log download over MAVLink may take, per ground station, kB/s
             (it slows down by itself when the ground station loses data).
-        signing_key_file: the MAVLink 2 signing key file, or None for `signing.key` in the
-            data directory (`runtime.signing_files`).
     """
 
     serial: SerialSpec
@@ -102,8 +102,6 @@ class Config:
     vehicle_file: Path | None = None
     system_id: int = 1
     mcu_timeout_s: float = 0.3
-    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
-    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
     signing_key_file: Path | None = None
 
     @property
@@ -111,6 +109,8 @@ class Config:
         """The key file in use."""
         return self.data_dir / SIGNING_KEY_FILE if self.signing_key_file is None \
             else self.signing_key_file
+    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
+    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
 
 
 _HINTS = {
