@@ -94,10 +94,14 @@ def test_sigkill_at_100_random_points_always_leaves_old_or_new(tmp_path: Path) -
             finally:
                 os._exit(0)
         os.close(write_fd)
-        select.select([], [], [], rng.uniform(0.0, 0.08))  # a random point of the write loop
+        first = b""
+        while not first.endswith(b"\n"):  # the writer is in its loop (whatever the load) ...
+            assert select.select([read_fd], [], [], 30.0)[0], "the writer never wrote"
+            first += os.read(read_fd, 64)
+        select.select([], [], [], rng.uniform(0.0, 0.05))  # ... then a random point of it
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
-        old = max(on_disk, _last_reported(read_fd))
+        old = max(on_disk, int(first.split()[-1]), _last_reported(read_fd))
         os.close(read_fd)
         mid_write += any(p.name.endswith(".tmp") for p in tmp_path.iterdir())
         params = ParamStore(default_param_specs())
@@ -105,9 +109,7 @@ def test_sigkill_at_100_random_points_always_leaves_old_or_new(tmp_path: Path) -
         assert store.load_params(params) == [], f"kill {kill}: params did not load cleanly"
         items, messages = store.load_mission()
         assert messages == [], f"kill {kill}: mission did not load cleanly"
-        if not items:
-            assert old == 0, "a mission once written is never lost"
-            continue
+        assert items, "a mission once written is never lost"
         k_mission = int(items[0].param1)
         assert items == _mission(k_mission), "the whole mission from one write"
         assert k_mission in (old, old + 1), "the mission: the old file or the new one"
