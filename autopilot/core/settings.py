@@ -19,7 +19,7 @@ from autopilot.core.failsafe import WARN_ONLY, Failsafe, FailsafeSettings
 from autopilot.core.hardware_checks import FollowConfig
 from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
-from autopilot.core.mission import EndAction, MissionConfig
+from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
 from autopilot.core.setpoints import Limits
 from autopilot.model.allocation import AllocationWeights

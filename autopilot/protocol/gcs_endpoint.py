@@ -58,6 +58,7 @@ from autopilot.core.mission_items import MissionLimits
 from autopilot.core.state import Mode, Severity, StatusText, VehicleStatus
 from autopilot.errors import LocalLinkError
 from autopilot.model.frames import quaternion_to_euler
+from autopilot.model.vehicle import VehicleModel
 from autopilot.protocol.gcs import telemetry
 from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, CommandService
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
@@ -144,13 +145,17 @@ class GcsEndpoint:
         signing_timestamp: the signing timestamp at boot (`gcs.signing.boot_timestamp`).
         log_files: the logs the log protocol serves (None: none).
         log_transfer: the log protocol's pacing (None: the defaults).
+        model: the vehicle model the core flies (what telemetry reports in its units, such as
+            the pistons' PWM).
     """
 
     def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float,
                  signing_key: bytes | None = None, signing_timestamp: int = 0,
                  log_files: LogFiles | None = None,
-                 log_transfer: LogTransferConfig | None = None) -> None:
+                 log_transfer: LogTransferConfig | None = None, *,
+                 model: VehicleModel) -> None:
         self._vehicle = vehicle
+        self._model = model
         self._identity = identity
         self._boot_s = now
         self._now = now
@@ -361,6 +366,7 @@ class GcsEndpoint:
             mission_total=mission_total,
             mission_id=mission_id,
             intended_mode=status.mode if intended is None else intended,
+            model=self._model,
         )
 
     def _limits(self) -> MissionLimits:
