@@ -11,7 +11,8 @@ Long-running commands (PREFLIGHT_STORAGE writes) are ACKed IN_PROGRESS, repeated
 `PROGRESS_INTERVAL_S`, and finished by the runtime through `finish`; one that is not finished
 within `LONG_COMMAND_TIMEOUT_S` is ACKed FAILED. The same command arriving while it runs is
 TEMPORARILY_REJECTED. A resend with confirmation > 0 of the command a partner sent last is
-re-ACKed with the first answer and not executed again (reference 5.1; matters for ARM).
+re-ACKed with the first answer and not executed again (reference 5.1; matters for ARM); that
+memory holds `routing.MAX_PARTNERS` partners for `CONFIRMATION_MEMORY_S`.
 
 Mode numbers follow ArduSub (DESIGN.md 6). MAVSDK sets modes PX4-style, as
 DO_SET_MODE(param2 = main mode, param3 = sub mode): (4, 4) AUTO.MISSION is our AUTO and (4, 3)
@@ -47,12 +48,14 @@ from autopilot.protocol.gcs.requests import (
     available_modes,
     protocol_version,
 )
-from autopilot.protocol.gcs.routing import Outbox, Partner
+from autopilot.protocol.gcs.routing import Outbox, Partner, remember
 from autopilot.protocol.gcs.streams import MAX_INTERVAL_US, IntervalResult, StreamSchedule
 from autopilot.protocol.gcs.telemetry import BUILDERS, Snapshot, mission_current
 from autopilot.protocol.gcs.wire_extras import AvailableModes, ProtocolVersion
 
 LONG_COMMAND_TIMEOUT_S = 5.0
+CONFIRMATION_MEMORY_S = 30.0
+"""How long a partner's last command is remembered for a resend with confirmation > 0."""
 PROGRESS_INTERVAL_S = 1.0
 FORCE_MAGIC = (21196.0, 2989.0)
 """ARM_DISARM param2 values that skip the pre-arm checks: 21196 (spec), 2989 (QGC, MAVProxy)."""
@@ -184,7 +187,7 @@ class CommandService:
         self._events: list[EndpointEvent] = []
         self._pending: dict[int, _Pending] = {}
         self._next_token = 1
-        self._last: dict[Partner, tuple[int, tuple[float, ...], MavResult]] = {}
+        self._last: dict[Partner, tuple[int, tuple[float, ...], MavResult, float]] = {}
 
     def handle(self, request: CommandRequest, now: float) -> None:
         """Answer one command: COMMAND_ACK to the sender, then whatever it asked for."""
@@ -199,7 +202,8 @@ class CommandService:
             handler = _HANDLERS.get(request.command)
             outcome = (Outcome(MavResult.UNSUPPORTED) if handler is None
                        else handler(self, request, now))
-        self._last[request.partner] = (request.command, request.params, outcome.result)
+        remember(self._last, request.partner,
+                 (request.command, request.params, outcome.result, now))
         self._ack(request.partner, request.command, outcome.result)
         for message in outcome.replies:
             self._outbox.reply(request.partner, message)
@@ -225,12 +229,14 @@ class CommandService:
         result = MavResult.ACCEPTED if accepted else MavResult.FAILED
         last = self._last.get(pending.partner)
         if last is not None and last[0] == pending.command:
-            self._last[pending.partner] = (last[0], last[1], result)
+            self._last[pending.partner] = (last[0], last[1], result, last[3])
         self._ack(pending.partner, pending.command, result)
         return True
 
     def poll(self, now: float) -> None:
-        """Repeat IN_PROGRESS for running commands; fail those past their timeout."""
+        """Repeat IN_PROGRESS for running commands; fail those past their timeout; forget the
+        last command of partners silent for `CONFIRMATION_MEMORY_S`."""
+        self._last = {p: v for p, v in self._last.items() if now - v[3] < CONFIRMATION_MEMORY_S}
         for token, pending in list(self._pending.items()):
             if now >= pending.deadline:
                 self.finish(token, accepted=False, now=now)

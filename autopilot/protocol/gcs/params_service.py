@@ -7,7 +7,7 @@ non-PX4 autopilot) see the same number (reference 3.3); integer parameters are w
 
 - PARAM_REQUEST_LIST (target component ours or 0): a paced list to that partner, one
   PARAM_VALUE every `LIST_INTERVAL_S`; a new request from the same partner restarts it, and
-  lists to different partners run side by side.
+  lists to different partners run side by side, at most `MAX_LISTS` of them.
 - PARAM_REQUEST_READ: by name when param_index is -1, otherwise by index; the answer goes to
   the requester. An unknown name or index is answered with PARAM_ERROR DOES_NOT_EXIST.
 - PARAM_SET: the stored value is echoed as PARAM_VALUE on every channel (so a second ground
@@ -27,10 +27,12 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from autopilot.core.api import ParamAccess
 from autopilot.core.state import Severity, StatusText
 from autopilot.errors import ParamError
-from autopilot.protocol.gcs.routing import Outbox, Partner
+from autopilot.protocol.gcs.routing import Outbox, Partner, remember
 
 LIST_INTERVAL_S = 0.025
 """Pacing of a PARAM_REQUEST_LIST answer: 40 PARAM_VALUE/s (reference: 10..50 per second)."""
+MAX_LISTS = 8
+"""Most lists running at once; a request beyond ends the oldest (it can ask again)."""
 
 PARAM_TYPE_REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 NAME_LENGTH = 16
@@ -63,7 +65,7 @@ class ParamService:
 
     def request_list(self, partner: Partner, now: float) -> None:
         """PARAM_REQUEST_LIST: start (or restart) the paced list for `partner`."""
-        self._lists[partner] = _ListTransfer(next_index=0, next_time=now)
+        remember(self._lists, partner, _ListTransfer(next_index=0, next_time=now), MAX_LISTS)
         self.poll(now)
 
     def request_read(self, partner: Partner, name: str, index: int) -> None:

@@ -4,7 +4,8 @@ A *channel* is one transport partner as the runtime sees it (a udpout target, on
 address, one TCP connection). A *partner* is one MAVLink component behind a channel, named by
 its system and component id: replies go back to the channel and ids that asked (reference
 section 10, P0 item 3), and every per-partner transaction (parameter lists, mission uploads)
-is keyed by a `Partner`, so two ground stations never share one.
+is keyed by a `Partner`, so two ground stations never share one. Such tables are kept with
+`remember`, which bounds them (`MAX_PARTNERS`, oldest dropped first).
 
 Services do not pack bytes: they put messages in an `Outbox`, addressed to one channel or to
 all of them, and the endpoint packs each with that channel's codec.
@@ -14,7 +15,22 @@ from __future__ import annotations
 
 from collections.abc import Hashable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
+
+MAX_PARTNERS = 64
+"""Most partners any service keeps state for (a flood of made-up system ids stays bounded)."""
+
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+def remember(table: dict[K, V], key: K, value: V, limit: int = MAX_PARTNERS) -> None:
+    """Store `key` -> `value` as the newest entry of `table`, dropping the oldest entries
+    beyond `limit`."""
+    table.pop(key, None)
+    table[key] = value
+    while len(table) > limit:
+        del table[next(iter(table))]
 
 
 @dataclass(frozen=True, slots=True)
