@@ -42,7 +42,9 @@ fuzz: $(VENV)/.installed-fuzz
 	for target in gcs gcs-signed mcu files; do \
 		echo "== $$target"; \
 		$(BIN)/python bench/fuzz.py --target $$target -- -max_total_time=$(FUZZ_SECONDS) \
-			2>&1 | grep -E "INITED|DONE|ERROR|Error" || exit 1; \
+			> $(VENV)/fuzz-$$target.log 2>&1; status=$$?; \
+		grep -E "INITED|DONE|ERROR" $(VENV)/fuzz-$$target.log; \
+		[ $$status -eq 0 ] || { tail -40 $(VENV)/fuzz-$$target.log; exit 1; }; \
 	done
 
 clean:
