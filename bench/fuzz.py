@@ -34,6 +34,10 @@ import atheris
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+# The generated MCU dialect (17 000 lines of message classes) is imported first, so it is not
+# instrumented: that takes minutes and its code is pymavlink's, not ours.
+import autopilot.protocol.dialect.reefglider_mcu  # noqa: F401
+
 with atheris.instrument_imports(include=["autopilot", "gcs_scripts"]):
     from pymavlink.dialects.v20 import ardupilotmega as apm
 
@@ -63,7 +67,7 @@ def _frame(msg_id: int, payload: bytes, seq: int, system: int, component: int) -
 def _endpoint(signed: bool) -> GcsEndpoint:
     endpoint = GcsEndpoint(FakeVehicle(), IDENTITY, now=0.0,
                            signing_key=KEY if signed else None, signing_timestamp=10**12)
-    endpoint.add_channel("fuzz")
+    endpoint.add_channel("fuzz", datagram=True)
     return endpoint
 
 

@@ -118,8 +118,9 @@ class ChannelStats:
 
 
 class _Channel:
-    def __init__(self, codec: MavlinkCodec, now: float) -> None:
+    def __init__(self, codec: MavlinkCodec, now: float, datagram: bool) -> None:
         self.codec = codec
+        self.datagram = datagram
         self.schedule = StreamSchedule(now)
         self.stats = ChannelStats()
 
@@ -166,8 +167,13 @@ class GcsEndpoint:
 
     # Channels.
 
-    def add_channel(self, channel: Hashable) -> None:
+    def add_channel(self, channel: Hashable, datagram: bool = False) -> None:
         """Start talking on `channel`: heartbeat and default telemetry from the next poll.
+
+        Args:
+            channel: the runtime's handle.
+            datagram: each `receive_data` call is one whole datagram (UDP), so a frame cut
+                short at its end is garbage rather than waited for; False for a byte stream.
 
         Raises:
             LocalLinkError: the channel exists already.
@@ -176,7 +182,7 @@ class GcsEndpoint:
             raise LocalLinkError(f"channel {channel!r} added twice")
         codec = MavlinkCodec(mavlink, system_id=self._identity.system_id,
                              component_id=self._identity.component_id)
-        self._channels[channel] = _Channel(codec, self._now)
+        self._channels[channel] = _Channel(codec, self._now, datagram)
         self._signing.attach(channel, codec)
 
     def remove_channel(self, channel: Hashable) -> None:
@@ -207,7 +213,7 @@ class GcsEndpoint:
         """
         state = self._channel(channel)
         self._now = now
-        parsed = state.codec.parse(data)
+        parsed = state.codec.parse(data, end_of_datagram=state.datagram)
         stats = state.stats
         state.stats = replace(
             stats,

@@ -14,6 +14,9 @@ Two things are added to pymavlink's parser:
 - Accounting. Every byte fed in ends up in exactly one of: a decoded MAVLink 2 frame, the garbage
   count, a frame refused for its signature, or the bytes still pending (`pending_bytes`). MAVLink
   1 frames count as garbage: both links are MAVLink 2 only.
+- Datagrams. Over UDP a frame never continues into the next datagram: `parse(data,
+  end_of_datagram=True)` leaves nothing pending, so a datagram cut short cannot hold back the
+  frames of the next one.
 
 Signing (MAVLink 2 message signing) is pymavlink's own: `sign()` sets the generated `MAVLink`
 object's `signing` state (key, link id, the stream-timestamp table, which unsigned ids pass),
@@ -191,8 +194,16 @@ class MavlinkCodec:
         self._mav.seq = (self._mav.seq + 1) % _SEQ_MODULO
         return frame
 
-    def parse(self, data: bytes) -> ParseResult:
-        """Feed received bytes; return what they completed. Never raises on remote garbage."""
+    def parse(self, data: bytes, end_of_datagram: bool = False) -> ParseResult:
+        """Feed received bytes; return what they completed. Never raises on remote garbage.
+
+        Args:
+            data: the bytes received.
+            end_of_datagram: `data` is one whole datagram (UDP), so no frame continues past
+                it: a candidate frame still incomplete at its end is a failed candidate (its
+                first byte garbage, the rest parsed again), instead of waiting for bytes that
+                would belong to the next datagram. False for a byte stream (TCP, serial).
+        """
         messages: list[MavlinkMessage] = []
         refused: list[tuple[int, int]] = []
         counts = {"crc": 0, "unknown": 0, "garbage": 0, "gaps": 0}
@@ -201,7 +212,16 @@ class MavlinkCodec:
         signing = self._mav.signing
         streams = dict(signing.stream_timestamps) if signing.secret_key is not None else None
         message = self._mav.parse_char(bytes(data))
-        while message is not None:
+        while True:
+            if message is None:
+                if not (end_of_datagram and self.pending_bytes):
+                    break
+                counts["garbage"] += 1
+                rest = bytes(self._mav.buf[self._mav.buf_index + 1:])
+                self._mav.buf, self._mav.buf_index = bytearray(), 0
+                self._push_back(rest)
+                message = self._mav.parse_char(b"")
+                continue
             msg_id = message.get_msgId()
             buf = bytes(message.get_msgbuf())
             reason = getattr(message, "reason", "") if msg_id == bad_data_id else ""

@@ -91,7 +91,7 @@ from autopilot.protocol.mcu_link import (
     TickGap,
 )
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
-from autopilot.runtime.config import Config
+from autopilot.runtime.config import Config, GcsTransport
 from autopilot.runtime.gcs_transport import (
     GcsChannel,
     GcsInbox,
@@ -392,11 +392,13 @@ class Daemon:
 
     def channel_opened(self, channel: GcsChannel) -> None:
         """A transport has a new partner."""
+        datagram = True
         for transport in self._transports:
             if str(transport.url) == channel.url:
                 self._channel_transport[channel] = transport
+                datagram = transport.url.transport is not GcsTransport.TCPIN
                 break
-        self.endpoint.add_channel(channel)
+        self.endpoint.add_channel(channel, datagram=datagram)
         self._pump_gcs()
 
     def channel_closed(self, channel: GcsChannel) -> None:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import asyncio
 import itertools
 import logging
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -95,7 +95,8 @@ class _Flow(Protocol):
 
 
 class GcsInbox:
-    """Received bytes per channel, drained to the sink in bounded slices.
+    """Received bytes per channel, drained to the sink in bounded slices; a slice of a
+    datagram channel ends at a datagram's end (the endpoint parses it as such).
 
     Args:
         loop: the running loop (for `call_soon`).
@@ -112,6 +113,7 @@ class GcsInbox:
         self._budget = budget_bytes
         self._limit = limit_bytes
         self._pending: OrderedDict[GcsChannel, bytearray] = OrderedDict()
+        self._datagrams: dict[GcsChannel, deque[int]] = {}
         self._arrival: dict[GcsChannel, float] = {}
         self._paused: dict[GcsChannel, _Flow] = {}
         self._scheduled = False
@@ -129,6 +131,8 @@ class GcsInbox:
             counters.dropped_in += len(data)
             return
         backlog += data
+        if flow is None:
+            self._datagrams.setdefault(channel, deque()).append(len(data))
         counters.received += len(data)
         self._arrival.setdefault(channel, now)
         if flow is not None and len(backlog) > self._limit and flow.pause(channel):
@@ -144,6 +148,7 @@ class GcsInbox:
     def forget(self, channel: GcsChannel) -> None:
         """Drop what a closed channel left undrained."""
         self._pending.pop(channel, None)
+        self._datagrams.pop(channel, None)
         self._arrival.pop(channel, None)
         self._paused.pop(channel, None)
         self.counters.pop(channel, None)
@@ -153,8 +158,9 @@ class GcsInbox:
         budget = self._budget
         while budget > 0 and self._pending:
             channel, backlog = next(iter(self._pending.items()))
-            chunk = bytes(backlog[:budget])
-            del backlog[:budget]
+            size = self._slice(channel, budget)
+            chunk = bytes(backlog[:size])
+            del backlog[:size]
             budget -= len(chunk)
             self._pending.move_to_end(channel)
             now = self._arrival.pop(channel)
@@ -171,6 +177,20 @@ class GcsInbox:
         if self._pending and not self._scheduled:
             self._scheduled = True
             self._loop.call_soon(self._drain)
+
+
+    def _slice(self, channel: GcsChannel, budget: int) -> int:
+        """Bytes to hand over: up to `budget` of a stream, whole datagrams of a datagram
+        channel (at least one), so that no datagram is cut between two slices."""
+        lengths = self._datagrams.get(channel)
+        if lengths is None:
+            return budget
+        size = lengths.popleft()
+        while lengths and size + lengths[0] <= budget:
+            size += lengths.popleft()
+        if not lengths:
+            del self._datagrams[channel]
+        return size
 
 
 def _peer(address: Any) -> tuple[str, int]:

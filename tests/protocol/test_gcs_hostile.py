@@ -162,3 +162,21 @@ def test_oversized_and_truncated_parameter_and_file_transfers() -> None:
         h.send(gcs, gcs.mav.file_transfer_protocol_encode(0, 1, 1, payload))
     assert h.endpoint.fault_reports() == []
     _still_answers(h, gcs)
+
+
+def test_a_datagram_cut_short_does_not_hold_back_the_next_one() -> None:
+    """Found by `make fuzz`: a datagram ending in a frame header (fd 3e 3e: "62 bytes
+    follow") left the parser waiting, and the next datagram's PARAM_REQUEST_READ was taken
+    into that candidate frame and not answered until more bytes came."""
+    gcs = FakeGcs("udp")
+    h = Harness()
+    h.gcs = {"udp": gcs}
+    h.endpoint.add_channel("udp", datagram=True)
+    h.feed(gcs, b"\xfd\x3e\x3e")
+    _still_answers(h, gcs)
+    assert h.endpoint.channel_stats("udp").garbage_bytes == 3
+    stream = FakeGcs("tcp")
+    h.gcs["tcp"] = stream
+    h.endpoint.add_channel("tcp")  # a byte stream: the frame may continue
+    h.feed(stream, gcs.pack(gcs.mav.heartbeat_encode(6, 8, 0, 0, 0))[:5])
+    assert h.endpoint.channel_stats("tcp").garbage_bytes == 0

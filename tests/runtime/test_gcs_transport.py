@@ -166,7 +166,8 @@ def test_inbox_drains_in_budgeted_slices_letting_other_callbacks_run() -> None:
         inbox = GcsInbox(loop, sink, budget_bytes=1000, limit_bytes=100_000)
         channel = GcsChannel(1, "udpin:127.0.0.1:1", ("127.0.0.1", 2))
         other = GcsChannel(2, "udpin:127.0.0.1:1", ("127.0.0.1", 3))
-        inbox.put(channel, bytes(4500), now=1.0)
+        for _ in range(9):
+            inbox.put(channel, bytes(500), now=1.0)
         inbox.put(other, b"x" * 10, now=2.0)
         seen_before_tick: list[int] = []
         loop.call_soon(lambda: seen_before_tick.append(sum(sink.chunks)))  # "a serial frame"
@@ -176,6 +177,25 @@ def test_inbox_drains_in_budgeted_slices_letting_other_callbacks_run() -> None:
         assert seen_before_tick == [1000]  # only one slice ran ahead of it
         assert max(sink.chunks) <= 1000
         assert sum(sink.chunks) == 4510
+
+    _run(scenario)
+
+
+def test_inbox_never_cuts_a_datagram_between_slices() -> None:
+    """Over UDP a frame never continues into the next datagram, and the endpoint parses each
+    slice of a datagram channel as ending at a datagram's end: a slice is whole datagrams."""
+    async def scenario() -> None:
+        loop = asyncio.get_running_loop()
+        sink = _Sink()
+        inbox = GcsInbox(loop, sink, budget_bytes=1000, limit_bytes=100_000)
+        channel = GcsChannel(1, "udpin:127.0.0.1:1", ("127.0.0.1", 2))
+        sizes = [700, 200, 250, 4500, 30, 30]
+        for size in sizes:
+            inbox.put(channel, bytes(size), now=1.0)
+        total = 0
+        while total < sum(sizes):
+            total += len((await asyncio.wait_for(sink.events.get(), 5.0))[2])
+        assert sink.chunks == [900, 250, 4500, 60]  # whole datagrams, up to the budget
 
     _run(scenario)
 
