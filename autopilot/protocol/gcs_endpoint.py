@@ -14,6 +14,7 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.log_service`: LOG_REQUEST_LIST / _DATA / _END, LOG_ERASE (the runs' log.bin files).
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
   SET_ATTITUDE_TARGET (roll and pitch from the quaternion), REQUEST_DATA_STREAM, and
@@ -57,11 +58,18 @@ from autopilot.core.mission_items import MissionLimits
 from autopilot.core.state import Mode, Severity, StatusText, VehicleStatus
 from autopilot.errors import LocalLinkError
 from autopilot.model.frames import quaternion_to_euler
+from autopilot.model.vehicle import VehicleModel
 from autopilot.protocol.gcs import telemetry
 from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, CommandService
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
 from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs.ftp_refusal import ftp_reply
+from autopilot.protocol.gcs.log_service import (
+    NO_LOGS,
+    LogFiles,
+    LogService,
+    LogTransferConfig,
+)
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
 from autopilot.protocol.gcs.requests import VehicleIdentity
@@ -73,11 +81,13 @@ from autopilot.protocol.mavlink_codec import MavlinkCodec
 
 logger = logging.getLogger(__name__)
 
-_LOG_LEVEL = {Severity.EMERGENCY: logging.ERROR, Severity.ALERT: logging.ERROR,
-              Severity.CRITICAL: logging.ERROR, Severity.ERROR: logging.ERROR,
+_LOG_LEVEL = {Severity.EMERGENCY: logging.WARNING, Severity.ALERT: logging.WARNING,
+              Severity.CRITICAL: logging.WARNING, Severity.ERROR: logging.WARNING,
               Severity.WARNING: logging.WARNING}
 """How an operator message is logged (every one is, so that the daemon's log has each failsafe's
-trigger, repeats and clear); NOTICE and below are INFO."""
+trigger, repeats and clear): WARNING and worse as WARNING, the rest INFO. None is an ERROR line:
+those are kept for the software's own faults, so "no ERROR in daemon.log" keeps its meaning even
+while a failsafe or a refused arm is being reported."""
 
 __all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
 
@@ -134,11 +144,19 @@ class GcsEndpoint:
         now: monotonic time at start, s (time_boot_ms counts from here).
         signing_key: the MAVLink 2 signing key at boot (32 bytes), or None for none.
         signing_timestamp: the signing timestamp at boot (`gcs.signing.boot_timestamp`).
+        log_files: the logs the log protocol serves (None: none).
+        log_transfer: the log protocol's pacing (None: the defaults).
+        model: the vehicle model the core flies (what telemetry reports in its units, such as
+            the pistons' PWM).
     """
 
     def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float,
-                 signing_key: bytes | None = None, signing_timestamp: int = 0) -> None:
+                 signing_key: bytes | None = None, signing_timestamp: int = 0,
+                 log_files: LogFiles | None = None,
+                 log_transfer: LogTransferConfig | None = None, *,
+                 model: VehicleModel) -> None:
         self._vehicle = vehicle
+        self._model = model
         self._identity = identity
         self._boot_s = now
         self._now = now
@@ -152,6 +170,7 @@ class GcsEndpoint:
         self._signing = SigningService(signing_key, signing_timestamp, now)
         self._fault_reports: list[FaultReport] = []
         self._statustext_id = 0
+        self._texts_sent: list[StatusText] = []
         self._last_mode: tuple[Mode, bool] | None = None
         self._last_mission: tuple[int, int] | None = None
         self._guided_refused = False
@@ -164,6 +183,9 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._logs = LogService(log_files or NO_LOGS, self._outbox, self._notify,
+                                lambda: self._vehicle.status().armed,
+                                log_transfer or LogTransferConfig())
 
     # Channels.
 
@@ -197,6 +219,7 @@ class GcsEndpoint:
         self._commands.forget_channel(channel)
         self._params.forget_channel(channel)
         self._missions.forget_channel(channel)
+        self._logs.forget_channel(channel)
         self._frames = [(ch, frame) for ch, frame in self._frames if ch != channel]
 
     def channel_stats(self, channel: Hashable) -> ChannelStats:
@@ -269,6 +292,7 @@ class GcsEndpoint:
             ("command timers", lambda: self._commands.poll(now)),
             ("parameter timers", lambda: self._params.poll(now)),
             ("mission timers", lambda: self._missions.poll(now)),
+            ("log transfers", lambda: self._logs.poll(now)),
         )
         for where, step in steps:
             self._faults.guard(where, step, None, now)
@@ -282,7 +306,8 @@ class GcsEndpoint:
         """When `poll` next has something to do, s (None with no channel and no timer)."""
         deadlines = [c.schedule.next_deadline() for c in self._channels.values()]
         deadlines += [self._commands.next_deadline(), self._params.next_deadline(),
-                      self._missions.next_deadline(), self._signing.next_deadline()]
+                      self._missions.next_deadline(), self._signing.next_deadline(),
+                      self._logs.next_deadline()]
         return min((d for d in deadlines if d is not None), default=None)
 
     # Out.
@@ -298,6 +323,11 @@ class GcsEndpoint:
         """Every frame received (decoded) and sent, with the `now` it happened at, drained."""
         records, self._tlog = self._tlog, []
         return records
+
+    def texts_sent(self) -> list[StatusText]:
+        """Every STATUSTEXT sent (broadcast or to one partner) since the last call, drained."""
+        texts, self._texts_sent = self._texts_sent, []
+        return texts
 
     def fault_reports(self) -> list[FaultReport]:
         """Exceptions caught in the services, for the log (see `gcs.faults`), drained."""
@@ -342,6 +372,7 @@ class GcsEndpoint:
             mission_total=mission_total,
             mission_id=mission_id,
             intended_mode=status.mode if intended is None else intended,
+            model=self._model,
         )
 
     def _limits(self) -> MissionLimits:
@@ -350,6 +381,7 @@ class GcsEndpoint:
             lambda name: params.value(name) if params.index_of(name) is not None else None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:
+        self._texts_sent.append(text)
         self._statustext_id = self._statustext_id % _STATUSTEXT_ID_MODULO + 1
         return telemetry.statustext_chunks(text, self._statustext_id)
 
@@ -403,6 +435,7 @@ class GcsEndpoint:
         self._held_events += self._commands.drain_events()
         self._signing.apply_pending()
         self._held_events += self._signing.drain_events()
+        self._held_events += self._logs.drain_events()
 
     def _send_outbox(self, now: float) -> None:
         for outgoing in self._outbox.drain():
@@ -545,6 +578,19 @@ class GcsEndpoint:
         self._guided_refused = not accepted
 
 
+    def _on_log_request_list(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_list(partner, message.start, message.end, now)
+
+    def _on_log_request_data(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_data(partner, message.id, message.ofs, message.count, now)
+
+    def _on_log_erase(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_erase(partner)
+
+    def _on_log_request_end(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_end(partner)
+
+
 _Handler = Callable[[GcsEndpoint, Partner, Any, float], None]
 
 _HANDLERS: dict[int, _Handler] = {
@@ -573,5 +619,9 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
     mavlink.MAVLINK_MSG_ID_SETUP_SIGNING: GcsEndpoint._on_setup_signing,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_LIST: GcsEndpoint._on_log_request_list,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_DATA: GcsEndpoint._on_log_request_data,
+    mavlink.MAVLINK_MSG_ID_LOG_ERASE: GcsEndpoint._on_log_erase,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_END: GcsEndpoint._on_log_request_end,
 }
 """Received message id -> handler; other ids are counted as received and ignored."""

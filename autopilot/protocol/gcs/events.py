@@ -49,5 +49,11 @@ class SystemTimeReceived:
     now: float
 
 
+@dataclass(frozen=True, slots=True)
+class LogEraseRequested:
+    """LOG_ERASE while disarmed: remove every log but the current run's (the runtime says what it
+    removed with a STATUSTEXT)."""
+
+
 EndpointEvent = (RebootRequested | ShutdownRequested | StorageWriteRequested | SystemTimeReceived
-                 | SigningKeyChanged | SigningTimestampDue | SignatureRefused)
+                 | SigningKeyChanged | SigningTimestampDue | SignatureRefused | LogEraseRequested)
