@@ -178,14 +178,6 @@ class MissionLimits:
     position_source: bool = True
     origin_set: bool = True
 
-    @classmethod
-    def from_params(cls, value: Callable[[str], float | None]) -> MissionLimits:
-        """The limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: default)."""
-        default = cls()
-        depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
-        return cls(max_depth_m=default.max_depth_m if depth is None else depth,
-                   max_angle_deg=default.max_angle_deg if angle is None else angle)
-
 
 @dataclass(frozen=True, slots=True)
 class ItemCheck:

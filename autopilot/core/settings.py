@@ -10,6 +10,7 @@ rebuilds it only when the store's version moves, so a tick reads plain attribute
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from autopilot.core.arming import ArmingSettings
@@ -19,6 +20,7 @@ from autopilot.core.failsafe import WARN_ONLY, Failsafe, FailsafeSettings
 from autopilot.core.hardware_checks import FollowConfig
 from autopilot.core.health import Freshness
 from autopilot.core.hover import HoverBands
+from autopilot.core.mission_items import MissionLimits
 from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
 from autopilot.core.positioning import nav_config
@@ -168,6 +170,13 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
 def _action(failsafe: Failsafe, value: float) -> FailsafeAction:
     action = FailsafeAction(int(value))
     return min(action, FailsafeAction.WARN) if failsafe in WARN_ONLY else action
+def mission_limits(value: Callable[[str], float | None]) -> MissionLimits:
+    """The upload limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: the default),
+    for the protocol and the runtime, which see the parameters through `ParamAccess`."""
+    default = MissionLimits()
+    depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
+    return MissionLimits(max_depth_m=default.max_depth_m if depth is None else depth,
+                         max_angle_deg=default.max_angle_deg if angle is None else angle)
 
 
 def param_problems(params: ParamStore) -> list[str]:
