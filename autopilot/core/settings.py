@@ -170,6 +170,8 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
 def _action(failsafe: Failsafe, value: float) -> FailsafeAction:
     action = FailsafeAction(int(value))
     return min(action, FailsafeAction.WARN) if failsafe in WARN_ONLY else action
+
+
 def mission_limits(value: Callable[[str], float | None]) -> MissionLimits:
     """The upload limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: the default),
     for the protocol and the runtime, which see the parameters through `ParamAccess`."""
