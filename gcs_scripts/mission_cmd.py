@@ -15,6 +15,7 @@ import argparse
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from gcs_scripts import transect_cmd
 from gcs_scripts.formats import read_mission, write_mission
 from gcs_scripts.link import GcsError, Link, Message, enum_name, mavlink
 from gcs_scripts.mission_files import Item, MissionFileError, describe
@@ -249,3 +250,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser],
         elif arg == "file?":
             p.add_argument("file", metavar="FILE", nargs="?")
         p.set_defaults(func=func)
+    generate = verbs.add_parser("generate", help="write a navigation mission file",
+                                description="Generate navigation missions (as `generate`).")
+    transect_cmd.add_transect(generate.add_subparsers(dest="kind", required=True,
+                                                      metavar="KIND"), common)

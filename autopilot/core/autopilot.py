@@ -39,12 +39,15 @@ from autopilot.core.health import Health, McuLinkState, assess
 from autopilot.core.hover import HoverLatch
 from autopilot.core.mission_types import EndAction
 from autopilot.core.modes import check_transition
+from autopilot.core.origin import GlobalOrigin
 from autopilot.core.params import FailsafeAction, ParamStore
+from autopilot.core.position import Fix, FixVerdict
+from autopilot.core.positioning import PositionKeeper
 from autopilot.core.reporting import Snapshot, TickRecord, TickResult, record_of, status_of
 from autopilot.core.setpoints import SetPoints, Targets, target_refusal
 from autopilot.core.settings import Settings, SettingsCache
 from autopilot.core.state import Decision, MissionItem, Mode, Severity, StatusText, VehicleStatus
-from autopilot.core.supervisor import Completed, MissionSupervisor, now_of
+from autopilot.core.supervisor import Completed, MissionSupervisor, Now, now_of
 from autopilot.link_contract import CommandFlags, PistonCommand, SensorFrame
 from autopilot.model.vehicle import VehicleModel
 
@@ -80,6 +83,7 @@ class Autopilot:
         self._control = ClosedLoop()
         self._actuation = Actuation(vehicle)
         self._mission = MissionSupervisor()
+        self._positioning = PositionKeeper(params)
 
     # ----------------------------------------------------------------- the tick
 
@@ -100,6 +104,8 @@ class Autopilot:
         )
         estimate = self._estimator.estimate
         assert estimate is not None, "estimate_step always leaves an estimate"
+        self._positioning.tick(estimate.t_s, estimate.depth_rate_m_s, estimate.roll_rad,
+                               estimate.pitch_rad, estimate.yaw_rad)
         dt_s = 0.0 if previous is None else estimate.t_s - previous.t_s
         if not 0.0 <= dt_s <= MAX_CONTROL_DT_S:
             dt_s = 0.0
@@ -126,7 +132,7 @@ class Autopilot:
 
     def _mission_step(self, settings: Settings, estimate: Estimate, dt_s: float) -> None:
         """One AUTO tick: the mission's targets become the controllers' targets."""
-        now = now_of(estimate)
+        now = self._now(estimate)
         assert now is not None, "a tick has an estimate"
         outcome = self._mission.step(now, dt_s, settings.limits)
         if not isinstance(outcome, Completed):
@@ -220,9 +226,13 @@ class Autopilot:
             return decision
         if not self._armed:
             return Decision(False, "AUTO: arm first")
-        now = now_of(self._estimator.estimate)
+        now = self._now(self._estimator.estimate)
         assert now is not None, "healthy sensors mean an estimate"
-        decision, messages = self._mission.start(first, self._settings.current().mission, now)
+        refusal = self._positioning.refusal(self._mission.items)
+        if refusal:
+            return Decision(False, f"AUTO: {refusal}")
+        decision, messages = self._mission.start(first, self._settings.current().mission, now,
+                                                 self._positioning.origin())
         if decision.accepted:
             self._enter_mode(Mode.AUTO, keep_mission=True)
             self._messages.extend(messages)
@@ -242,8 +252,12 @@ class Autopilot:
             mission_current=self._mission.current, mission_paused=self._mission.paused,
             battery_empty_v=settings.battery_empty_v,
             battery_full_v=settings.battery_full_v, controller=int(settings.controller),
-            hovering=self._hover.hovering,
+            hovering=self._hover.hovering, position=self._positioning.status(),
         )
+
+    def _now(self, estimate: Estimate | None) -> Now | None:
+        """The mission executor's view of the vehicle, with the position estimate."""
+        return now_of(estimate, self._positioning.estimate())
 
     # ----------------------------------------------------------------- VehicleApi
 
@@ -397,7 +411,7 @@ class Autopilot:
     def set_mission_current(self, seq: int, reset_jumps: bool = False) -> Decision:
         """Make `seq` the current item; a running or paused mission jumps there (the item it
         was running is abandoned, not reached); `reset_jumps` refills the DO_JUMP counters."""
-        return self._mission.set_current(seq, now_of(self._estimator.estimate), reset_jumps)
+        return self._mission.set_current(seq, self._now(self._estimator.estimate), reset_jumps)
 
     def start_mission(self, first: int) -> Decision:
         """MISSION_START: run the stored mission in AUTO from item `first`, afresh, to its end
@@ -409,7 +423,7 @@ class Autopilot:
         also when already paused; refused when no mission runs."""
         if self._mission.paused:
             return Decision(True)
-        now = now_of(self._estimator.estimate)
+        now = self._now(self._estimator.estimate)
         if not self._mission.active or self._mode is not Mode.AUTO or now is None:
             return Decision(False, "no mission running to pause")
         decision = self._check_mode(Mode.ALT_HOLD)
@@ -422,7 +436,7 @@ class Autopilot:
 
     def resume_mission(self) -> Decision:
         """Back to AUTO from a pause, the paused item where it was."""
-        now = now_of(self._estimator.estimate)
+        now = self._now(self._estimator.estimate)
         if not self._mission.paused or now is None:
             return Decision(False, "no paused mission to resume")
         decision = self._check_mode(Mode.AUTO)
@@ -439,3 +453,18 @@ class Autopilot:
     def drain_items_reached(self) -> list[int]:
         """Items completed since the last call, in order, each once."""
         return self._mission.drain_reached()
+
+    # ----------------------------------------------------------------- position
+
+    def position_fix(self, fix: Fix) -> FixVerdict:
+        """Fuse an external fix in the local frame, at its own vehicle time."""
+        return self._positioning.add_fix(fix)
+
+    def global_position_fix(self, t_s: float, lat_e7: int, lon_e7: int, alt_mm: int,
+                            horizontal_sd_m: float) -> FixVerdict:
+        """Fuse a GPS_INPUT fix (the first sets the global origin when there is none)."""
+        return self._positioning.add_global_fix(t_s, lat_e7, lon_e7, alt_mm, horizontal_sd_m)
+
+    def set_global_origin(self, origin: GlobalOrigin) -> Decision:
+        """SET_GPS_GLOBAL_ORIGIN."""
+        return self._positioning.set_origin(origin)

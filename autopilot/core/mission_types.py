@@ -13,6 +13,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from autopilot.core.navigation import NavConfig
+from autopilot.core.position import PositionEstimate
 from autopilot.core.yaw_manoeuvre import YawConfig
 
 
@@ -40,6 +42,8 @@ class MissionConfig:
         yaw_gain: measured over predicted turn assumed before a turn's first manoeuvre has been
             measured (1: the no-twist kinematics; the SITL plant turns about 12 times more).
         end_action: what follows the last item.
+        nav: the navigation planner's constants; None refuses positional items.
+        loiter_span_m: depth span of a loiter's glide back (m).
     """
 
     depth_acceptance_m: float = 0.03
@@ -52,6 +56,8 @@ class MissionConfig:
     yaw_phase_timeout_s: float = 60.0
     yaw_gain: float = 1.0
     end_action: EndAction = EndAction.SURFACE
+    nav: NavConfig | None = None
+    loiter_span_m: float = 0.6
 
     def __post_init__(self) -> None:
         if not self.depth_acceptance_m > 0.0:
@@ -81,12 +87,16 @@ class Measured:
         roll_rad: roll (rad).
         pitch_rad: pitch (rad, positive nose up).
         yaw_rad: heading (rad, MAVLink yaw).
+        depth_rate_m_s: vertical speed, positive descending (m/s).
+        position: the horizontal position estimate, None without one.
     """
 
     depth_m: float
     roll_rad: float
     pitch_rad: float
     yaw_rad: float
+    depth_rate_m_s: float = 0.0
+    position: PositionEstimate | None = None
 
 
 @dataclass(frozen=True, slots=True)

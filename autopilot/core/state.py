@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from autopilot.link_contract import ImuCalibration, Quad, Vec3
+
+if TYPE_CHECKING:
+    from autopilot.core.positioning import PositionStatus
 
 
 class Mode(enum.IntEnum):
@@ -125,3 +129,5 @@ class VehicleStatus:
     mission_current: int
     mission_paused: bool = False
     """A mission is paused (DO_PAUSE_CONTINUE 0): it resumes at `mission_current`."""
+    position: PositionStatus | None = None
+    """The horizontal position estimate, the global origin and the position source."""

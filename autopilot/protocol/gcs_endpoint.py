@@ -14,6 +14,8 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.position_service`: VISION_POSITION_ESTIMATE, ODOMETRY, GPS_INPUT (external fixes) and
+  SET_GPS_GLOBAL_ORIGIN.
 - `gcs.log_service`: LOG_REQUEST_LIST / _DATA / _END, LOG_ERASE (the runs' log.bin files).
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
@@ -73,6 +75,7 @@ from autopilot.protocol.gcs.log_service import (
 )
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
+from autopilot.protocol.gcs.position_service import PositionService
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.signing import SigningService
@@ -129,8 +132,9 @@ class ChannelStats:
 
 
 class _Channel:
-    def __init__(self, codec: MavlinkCodec, now: float) -> None:
+    def __init__(self, codec: MavlinkCodec, now: float, datagram: bool) -> None:
         self.codec = codec
+        self.datagram = datagram
         self.schedule = StreamSchedule(now)
         self.stats = ChannelStats()
 
@@ -183,14 +187,21 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._positions = PositionService(vehicle, self._outbox, self._notify,
+                                          lambda: self._snapshot(self._vehicle.status()))
         self._logs = LogService(log_files or NO_LOGS, self._outbox, self._notify,
                                 lambda: self._vehicle.status().armed,
                                 log_transfer or LogTransferConfig())
 
     # Channels.
 
-    def add_channel(self, channel: Hashable) -> None:
+    def add_channel(self, channel: Hashable, datagram: bool = False) -> None:
         """Start talking on `channel`: heartbeat and default telemetry from the next poll.
+
+        Args:
+            channel: the runtime's handle.
+            datagram: each `receive_data` call is one whole datagram (UDP), so a frame cut
+                short at its end is garbage rather than waited for; False for a byte stream.
 
         Raises:
             LocalLinkError: the channel exists already.
@@ -199,7 +210,7 @@ class GcsEndpoint:
             raise LocalLinkError(f"channel {channel!r} added twice")
         codec = MavlinkCodec(mavlink, system_id=self._identity.system_id,
                              component_id=self._identity.component_id)
-        self._channels[channel] = _Channel(codec, self._now)
+        self._channels[channel] = _Channel(codec, self._now, datagram)
         self._signing.attach(channel, codec)
 
     def remove_channel(self, channel: Hashable) -> None:
@@ -231,7 +242,7 @@ class GcsEndpoint:
         """
         state = self._channel(channel)
         self._now = now
-        parsed = state.codec.parse(data)
+        parsed = state.codec.parse(data, end_of_datagram=state.datagram)
         stats = state.stats
         state.stats = replace(
             stats,
@@ -372,8 +383,12 @@ class GcsEndpoint:
 
     def _limits(self) -> MissionLimits:
         params = self._vehicle.params
-        return mission_limits(
+        position = self._vehicle.status().position
+        limits = mission_limits(
             lambda name: params.value(name) if params.index_of(name) is not None else None)
+        return replace(
+            limits, position_source=position is not None and position.source,
+            origin_set=position is not None and position.origin is not None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:
         self._texts_sent.append(text)
@@ -556,6 +571,18 @@ class GcsEndpoint:
         decision = self._vehicle.set_guided_target(roll_rad=roll, pitch_rad=pitch)
         self._guided_result(partner, decision.accepted, decision.reason)
 
+    def _on_vision_position(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.vision_position_estimate(partner, message)
+
+    def _on_odometry(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.odometry(partner, message)
+
+    def _on_gps_input(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.gps_input(partner, message)
+
+    def _on_set_origin(self, partner: Partner, message: Any, now: float) -> None:
+        self._positions.set_gps_global_origin(partner, message)
+
     def _on_setup_signing(self, partner: Partner, message: Any, now: float) -> None:
         self._notify(partner, self._signing.setup(message, self._vehicle.status().armed, now))
 
@@ -613,6 +640,10 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE: GcsEndpoint._on_vision_position,
+    mavlink.MAVLINK_MSG_ID_ODOMETRY: GcsEndpoint._on_odometry,
+    mavlink.MAVLINK_MSG_ID_GPS_INPUT: GcsEndpoint._on_gps_input,
+    mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: GcsEndpoint._on_set_origin,
     mavlink.MAVLINK_MSG_ID_SETUP_SIGNING: GcsEndpoint._on_setup_signing,
     mavlink.MAVLINK_MSG_ID_LOG_REQUEST_LIST: GcsEndpoint._on_log_request_list,
     mavlink.MAVLINK_MSG_ID_LOG_REQUEST_DATA: GcsEndpoint._on_log_request_data,

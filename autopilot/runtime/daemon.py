@@ -95,7 +95,7 @@ from autopilot.protocol.mcu_link import (
 )
 from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
-from autopilot.runtime.config import Config
+from autopilot.runtime.config import Config, GcsTransport
 from autopilot.runtime.gcs_transport import (
     GcsChannel,
     GcsInbox,
@@ -226,7 +226,8 @@ class Daemon:
 
         self.binlog = BinLog(run_dir / BINLOG_NAME,
                              dataflash.TickLayout(dataflash.record_columns(TickRecord)),
-                             dataflash.Build(identity.sw_version, identity.git_hash))
+                             dataflash.Build(identity.sw_version, identity.git_hash),
+                             lambda: self._clock.now() + self._clock.unix_offset_s)
         max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
         self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
                                 max_bytes, self._tell_operator)
@@ -421,11 +422,13 @@ class Daemon:
 
     def channel_opened(self, channel: GcsChannel) -> None:
         """A transport has a new partner."""
+        datagram = True
         for transport in self._transports:
             if str(transport.url) == channel.url:
                 self._channel_transport[channel] = transport
+                datagram = transport.url.transport is not GcsTransport.TCPIN
                 break
-        self.endpoint.add_channel(channel)
+        self.endpoint.add_channel(channel, datagram=datagram)
         self._pump_gcs()
 
     def channel_closed(self, channel: GcsChannel) -> None:

@@ -108,7 +108,8 @@ def test_force_and_arming_check_zero_skip_the_checks() -> None:
     assert reason == "PreArm: MCU link down" and not rig.autopilot.status().armed
     assert rig.autopilot.request_arm(True, True).accepted
     assert rig.texts() == ["Armed"] and rig.autopilot.status().armed
-    assert rig.autopilot.request_arm(False, True).accepted and rig.texts() == ["Disarmed"]
+    assert not rig.autopilot.request_arm(False, False).accepted, "depth unknown: not unforced"
+    assert rig.autopilot.request_arm(False, True).accepted and rig.texts()[-1] == "Disarmed"
     assert _refusal(rig)[0] == reason, "forcing once does not switch the checks off"
     rig.params.set("ARMING_CHECK", 0)
     assert rig.autopilot.request_arm(True, False).accepted
