@@ -28,7 +28,7 @@ reached targets for HOVER_TIME, the pistons are held still and the PIDs rest; a 
 or an error beyond the full band, resumes control from the PIDs' state before the hover (a glider's
 drift-at-depth). Over 9 minutes at 0.58 m on the 5 % heavy plant this cuts piston travel from
 about 60 to about 38 mm/min for an RMS depth error of 6 mm instead of 2.6 mm (HOVER_BAND 0 turns
-it off). And the
+it off; CTRL_TYPE 2 does not hover: its observer holds 2.5 mm RMS). And the
 command filter keeps the targets where they are until the controller wants some piston more than
 PSTN_DEADBAND away (or at a stroke end); it is off by default, because with the RC board's own
 0.3 mm deadband and backlash a coarser command only turns into a limit cycle (more travel).
@@ -79,6 +79,15 @@ from autopilot.core.estimation import (
     recapture_surface,
 )
 from autopilot.core.failsafe import ACTION_PARAM, FailsafeEvent, FailsafeInputs, FailsafeMonitor
+from autopilot.core.heave import (
+    SURFACED_ABOVE_M,
+    HeaveModel,
+    HeaveSettings,
+    HeaveState,
+    HeaveTerms,
+    heave_start,
+    heave_step,
+)
 from autopilot.core.mission import (
     EndAction,
     Measured,
@@ -110,7 +119,8 @@ from autopilot.model.allocation import (
     stroke_limits_mm,
     trim_pinv,
 )
-from autopilot.model.hydrostatics import restoring_wrench
+from autopilot.model.hydrostatics import GRAVITY_M_S2, restoring_wrench
+from autopilot.model.mass import total_mass_kg
 from autopilot.model.vehicle import VehicleModel
 
 CLOSED_LOOP_MODES: frozenset[Mode] = frozenset(
@@ -262,6 +272,9 @@ class Autopilot:
         self._allocation: Allocation | None = None
         self._feed_forward_key: tuple[float, float, float] | None = None
         self._feed_forward = np.zeros(3)
+        self._heave: HeaveState | None = None
+        self._heave_terms: HeaveTerms | None = None
+        self._goal: tuple[float, float, float | None] = (0.0, 0.0, None)
         self._mission: tuple[MissionItem, ...] = ()
         self._mission_current = 0
         self._mission_version = 0
@@ -335,10 +348,15 @@ class Autopilot:
         if kind is not self._controller_kind:
             self._controller_kind = kind
             self._reinit_controller = True
+        cascade = kind is ControllerType.CASCADE and self._mode in DEPTH_TARGET_MODES
+        if not cascade:
+            self._heave = None
+            self._heave_terms = None
         if self._hover is not None:
             if not self._hover_holds(estimate):
                 self._hover = None
             elif self._sent_mm is not None:
+                self._heave = None  # CTRL_TYPE 2 restarts from the state it finds afterwards
                 return self._sent_mm.copy(), None
         gains = self._gains()
         measured = Targets(estimate.depth_m, estimate.roll_rad, estimate.pitch_rad)
@@ -364,7 +382,10 @@ class Autopilot:
                 rates, planned,
             )
             self._reinit_controller = False
+            self._heave = None
         depth_override = buoyancy_mm if self._mode is Mode.STABILIZE else None
+        if cascade:
+            depth_override = self._heave_column(estimate, allocation, dt_s)
         output, self._controller = controller_step(
             kind, allocation, gains, self._weights(), self._controller, self._set_points(),
             measured, feed_forward, dt_s, depth_override, rates, planned,
@@ -388,6 +409,7 @@ class Autopilot:
         depth_error, attitude_error = self._errors(estimate)
         settled = (
             band_m > 0.0
+            and self._heave is None  # CTRL_TYPE 2 holds depth itself (autopilot.core.heave)
             and self._mode in HOVER_MODES
             and self._set_points() == self._targets
             and depth_error < band_m / 2.0
@@ -430,8 +452,54 @@ class Autopilot:
         self._attitude_sp_rate = (roll_rate, pitch_rate)
 
     def _set_points(self) -> Targets:
-        """The set points the PIDs track this tick."""
-        return Targets(self._profile.depth_m, *self._attitude_sp)
+        """The set points the PIDs track this tick (depth: the heave reference in CTRL_TYPE 2)."""
+        depth_m = self._profile.depth_m if self._heave is None else self._heave.reference.depth_m
+        return Targets(depth_m, *self._attitude_sp)
+
+    def _heave_column(self, estimate: Estimate, allocation: Allocation, dt_s: float) -> float:
+        """CTRL_TYPE 2: the depth column (mm) from autopilot.core.heave, towards the goal
+        (`_goal`: the requested depth, its rate on a climb-rate leg, a speed cap in AUTO)."""
+        value = self._params.value
+        measured_mm = np.array(estimate.piston_mm)
+        if self._command is not None:
+            measured_mm = np.where(np.isnan(measured_mm), self._command.target_mm, measured_mm)
+        measured_mm = np.where(np.isnan(measured_mm), allocation.trim_mm, measured_mm)
+        model = self._heave_model(allocation, estimate.depth_m)
+        force_n = float(allocation.wrench(measured_mm)[0])
+        if self._heave is None:  # starts from this tick's measurements: nothing to advance
+            self._heave = heave_start(model, estimate.depth_m, estimate.depth_rate_m_s,
+                                      force_n)
+            dt_s = 0.0
+        neutral_mm = float(np.mean(allocation.trim_mm)) + self._heave.observer.offset_n / (
+            model.authority_n_mm)
+        room_mm = max(min(neutral_mm - float(np.max(self._lower_mm)),
+                          float(np.min(self._upper_mm)) - neutral_mm), 1.0)
+        goal_m, goal_rate, cap = self._goal
+        if self._mode is not Mode.AUTO:
+            goal_m, goal_rate, cap = self._targets.depth_m, 0.0, None
+        settings = HeaveSettings(value("HV_MARGIN"), value("HV_OBS_BW"), value("HV_BW"), cap)
+        limit_mm = float(np.max(self._upper_mm - self._lower_mm))
+        self._heave_terms, self._heave = heave_step(
+            model, settings, self._heave, goal_m, goal_rate, estimate.depth_m, force_n, room_mm,
+            limit_mm, dt_s,
+            submerged=estimate.depth_m > SURFACED_ABOVE_M,
+        )
+        return self._heave_terms.column_mm
+
+    def _heave_model(self, allocation: Allocation, depth_m: float) -> HeaveModel:
+        """The heave axis from the vehicle file, with the pistons' speed against the water's
+        load at this depth (the slower of extending and retracting)."""
+        vehicle = self._vehicle
+        actuator = vehicle.actuator
+        piston = vehicle.pistons[0]
+        load_n = self._params.value("WATER_DENSITY") * GRAVITY_M_S2 * piston.area_m2 * max(
+            depth_m + piston.root_m[2], 0.0)
+        slope = (actuator.speed_no_load_mm_s - actuator.speed_at_load_mm_s) / (
+            actuator.load_at_speed_n)
+        speed = max(actuator.speed_no_load_mm_s - slope * load_n, 0.1)
+        heave = vehicle.heave
+        return HeaveModel(total_mass_kg(vehicle) + heave.added_mass_kg, heave.linear_n_s_m,
+                          heave.quadratic_kg_m, float(allocation.authority[0]), speed)
 
     def _minimum_move(self, wanted_mm: FloatArray, flags: CommandFlags) -> FloatArray:
         """Keep the targets sent last until some piston is wanted more than PSTN_DEADBAND away
@@ -944,8 +1012,19 @@ class Autopilot:
             self._finish_mission(targets)
             return
         max_depth_m = self._params.value("MAX_DEPTH")
+        previous_m = self._reference_m
         self._reference_m = min(max_depth_m,
                                 shape_depth_reference(self._reference_m, targets, dt_s))
+        if targets.leg_end_m is not None and targets.vertical_speed_m_s is not None:
+            # a climb-rate leg: to the leg's end at the leg's rate, arriving there at rest
+            self._goal = (min(max_depth_m, targets.leg_end_m), 0.0,
+                          abs(targets.vertical_speed_m_s))
+        elif targets.depth_m is None:  # a ramp with no end: follow it, its rate fed forward
+            rate = (self._reference_m - previous_m) / dt_s if dt_s > 0.0 else 0.0
+            self._goal = (self._reference_m, rate, None)
+        else:  # a depth change: plan straight to the target, at most at its speed
+            self._goal = (min(max_depth_m, targets.depth_m), 0.0,
+                          targets.max_vertical_speed_m_s)
         angle_max_rad = math.radians(self._params.value("ANGLE_MAX"))
         self._targets = Targets(
             self._reference_m,

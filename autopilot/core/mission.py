@@ -140,6 +140,8 @@ class MissionTargets:
             positive descending); None otherwise.
         max_vertical_speed_m_s: how fast the depth reference may move towards `depth_m`
             (m/s, a magnitude); None for no limit.
+        leg_end_m: during a climb-rate leg, the depth its rate takes the target to by the
+            leg's end (the planned bottom or top of a sawtooth leg, m); None otherwise.
     """
 
     depth_m: float | None
@@ -147,6 +149,7 @@ class MissionTargets:
     pitch_rad: float
     vertical_speed_m_s: float | None = None
     max_vertical_speed_m_s: float | None = None
+    leg_end_m: float | None = None
 
 
 def shape_depth_reference(reference_m: float, targets: MissionTargets, dt_s: float) -> float:
@@ -454,8 +457,9 @@ class MissionExecutor:
     def _targets(self) -> MissionTargets:
         run = self._run
         if run is not None and run.vertical_speed_m_s is not None:
+            leg_end_m = max(0.0, self._depth_m + run.vertical_speed_m_s * self._item().param1)
             return MissionTargets(None, self._roll_rad, self._pitch_rad, run.vertical_speed_m_s,
-                                  None)
+                                  None, leg_end_m)
         return MissionTargets(self._depth_m, self._roll_rad, self._pitch_rad, None,
                               self._speed_limit_m_s)
 

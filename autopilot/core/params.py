@@ -48,6 +48,7 @@ class ControllerType(enum.IntEnum):
 
     PAPER_MIXER = 0  # u_OL + the paper's mixer, projected onto the bounded allocation
     WRENCH = 1  # PIDs ask for heave force and roll/pitch moments; allocate_bounded solves
+    CASCADE = 2  # depth by autopilot.core.heave (plan, observer, buoyancy), roll/pitch as WRENCH
 
 
 @dataclass(frozen=True, slots=True)
@@ -246,8 +247,8 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
     controller scales each PID's output by the wrench one millimetre of its mixer column makes.
     """
     specs: list[ParamSpec] = [
-        _int("CTRL_TYPE", int(ControllerType.WRENCH), 0, 1, "",
-             "controller: 0 paper's mixer, 1 wrench allocation"),
+        _int("CTRL_TYPE", int(ControllerType.CASCADE), 0, 2, "",
+             "controller: 0 paper's mixer, 1 wrench allocation, 2 buoyancy-rate cascade"),
         *_pid("DEPTH", 40.0, 5.0, 150.0, 50.0, 2.0, "m"),
         *_pid("ROLL", 60.0, 30.0, 10.0, 30.0, 0.5, "rad"),
         *_pid("PITCH", 60.0, 30.0, 10.0, 30.0, 0.5, "rad"),
@@ -312,5 +313,10 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
               "each yaw manoeuvre phase holds its attitude this long"),
         _real("MIS_YAW_GAIN", 1.0, 0.1, 30.0, "",
               "measured over predicted turn assumed before the first measurement"),
+        _real("HV_MARGIN", 0.8, 0.1, 1.0, "",
+              "CTRL_TYPE 2: share of the piston speed a depth change is planned with"),
+        _real("HV_BW", 0.5, 0.05, 3.0, "rad/s", "CTRL_TYPE 2: depth feedback bandwidth"),
+        _real("HV_OBS_BW", 1.0, 0.05, 5.0, "rad/s",
+              "CTRL_TYPE 2: bandwidth of the depth, speed and buoyancy observer"),
     ]
     return tuple(specs)

@@ -185,6 +185,23 @@ class SensorSpec:
 
 
 @dataclass(frozen=True, slots=True)
+class HeaveSpec:
+    """What the controller assumes of the heave axis beyond hydrostatics (the vehicle file's
+    optional [heave] table; the defaults are the default vehicle's, as sitl.hydrodynamics works
+    them out from its parts: the plate's added mass and broadside drag dominate).
+
+    Attributes:
+        added_mass_kg: heave added mass (kg), on top of the parts' mass.
+        linear_n_s_m: linear heave damping (N s/m).
+        quadratic_kg_m: quadratic heave drag, 1/2 rho C_D A (kg/m).
+    """
+
+    added_mass_kg: float = 26.03
+    linear_n_s_m: float = 1.62
+    quadratic_kg_m: float = 87.96
+
+
+@dataclass(frozen=True, slots=True)
 class VehicleModel:
     """A whole vehicle as loaded from its file.
 
@@ -195,6 +212,7 @@ class VehicleModel:
         actuator: the piston actuator.
         sensors: the sensors.
         source_path: the file this was loaded from.
+        heave: the controller's heave model ([heave]; the defaults when the file has none).
     """
 
     name: str
@@ -203,6 +221,7 @@ class VehicleModel:
     actuator: ActuatorSpec
     sensors: SensorSpec
     source_path: str
+    heave: HeaveSpec = HeaveSpec()
 
 
 def default_vehicle_path() -> pathlib.Path:
@@ -289,6 +308,7 @@ class _Reader:
         pistons_raw = top.table_list("pistons")
         actuator = self.actuator(top.table("actuator"))
         sensors = self.sensors(top.table("sensors"))
+        heave = self.heave(top.table("heave")) if "heave" in document else HeaveSpec()
         top.no_other_keys()
         parts = tuple(self.part(index, raw) for index, raw in enumerate(parts_raw))
         names = [part.name for part in parts]
@@ -310,6 +330,7 @@ class _Reader:
             actuator=actuator,
             sensors=sensors,
             source_path=self._file,
+            heave=heave,
         )
 
     def part(self, index: int, raw: object) -> Part:
@@ -390,6 +411,16 @@ class _Reader:
             )
         if spec.duty_cycle_max > 1.0:
             raise self.fail("actuator", "duty_cycle_max", "must be a fraction, at most 1")
+        table.no_other_keys()
+        return spec
+
+    def heave(self, raw: object) -> HeaveSpec:
+        table = _Table(self, "heave", raw)
+        spec = HeaveSpec(
+            added_mass_kg=table.number("added_mass_kg", minimum=0.0),
+            linear_n_s_m=table.number("linear_n_s_m", minimum=0.0),
+            quadratic_kg_m=table.number("quadratic_kg_m", minimum=0.0),
+        )
         table.no_other_keys()
         return spec
 
