@@ -2,7 +2,9 @@
 
 `Screen` folds the vehicle's messages into what the view shows (no I/O, so tests feed it
 messages); `render` makes the lines. Link quality is counted from the MAVLink sequence numbers
-of the vehicle's messages: a gap of n is n lost packets.
+of every message the vehicle sends (not only the ones shown: a sender numbers all its messages
+in one sequence, so counting only some would take the others for lost ones): a gap of n is n
+lost packets.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass, field
 
 from gcs_scripts.angles import euler_from_quaternion
 from gcs_scripts.link import Link, Message, enum_name, mavlink
+from gcs_scripts.signing_cmd import signing_key
 from gcs_scripts.vehicle_cmd import mode_name
 
 PISTONS = ("FL", "BL", "BR", "FR")
@@ -24,11 +27,6 @@ STATUS_LINES = 3
 WARNING_SEVERITY = mavlink.MAV_SEVERITY_WARNING
 UINT16_UNKNOWN = 0xFFFF
 CLEAR = "\x1b[H\x1b[2J"
-TYPES = [
-    "HEARTBEAT", "SYS_STATUS", "BATTERY_STATUS", "ATTITUDE", "ATTITUDE_TARGET",
-    "GLOBAL_POSITION_INT", "POSITION_TARGET_GLOBAL_INT", "SERVO_OUTPUT_RAW", "MISSION_CURRENT",
-    "STATUSTEXT",
-]
 
 
 @dataclass
@@ -167,21 +165,21 @@ def render(screen: Screen, url: str, now_s: float) -> list[str]:
 
 def run_monitor(args: argparse.Namespace) -> int:
     """Show the view until Ctrl-C (or one frame with --once)."""
-    link = Link(args.connect, args.source_system, args.timeout)
+    link = Link(args.connect, args.source_system, args.timeout, signing_key(args))
     with link:
         link.wait_vehicle()
         screen = Screen()
         screen.update(link.last_heartbeat, time.monotonic())
         if args.once:
             until = time.monotonic() + min(ONCE_WINDOW_S, args.timeout)
-            while (msg := link.receive(TYPES, until)) is not None:
+            while (msg := link.receive(None, until)) is not None:
                 screen.update(msg, time.monotonic())
             print("\n".join(render(screen, args.connect, time.monotonic())))
             return 0
         try:
             while True:
                 until = time.monotonic() + REFRESH_S
-                while (msg := link.receive(TYPES, until)) is not None:
+                while (msg := link.receive(None, until)) is not None:
                     screen.update(msg, time.monotonic())
                 sys.stdout.write(CLEAR + "\n".join(render(screen, args.connect,
                                                           time.monotonic())) + "\n")

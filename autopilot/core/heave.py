@@ -29,6 +29,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from autopilot.core.mission import MissionTargets
+from autopilot.model.hydrostatics import GRAVITY_M_S2
+from autopilot.model.mass import total_mass_kg
+from autopilot.model.vehicle import VehicleModel
+
 
 @dataclass(frozen=True, slots=True)
 class HeaveModel:
@@ -55,6 +60,56 @@ class HeaveModel:
     def drag_slope(self, w_m_s: float) -> float:
         """dD/dw (N s/m)."""
         return self.linear_n_s_m + 2.0 * self.quadratic_kg_m * abs(w_m_s)
+
+
+def heave_model(vehicle: VehicleModel, authority_n_mm: float, rho_kg_m3: float,
+                depth_m: float) -> HeaveModel:
+    """The heave axis from the vehicle file: the parts' mass plus [heave]'s added mass and
+    drag, the allocation's buoyancy per mm, and the pistons' speed against the water's load
+    at this depth (extending, the slower way; retracting runs at the no-load speed)."""
+    actuator = vehicle.actuator
+    piston = vehicle.pistons[0]
+    load_n = rho_kg_m3 * GRAVITY_M_S2 * piston.area_m2 * max(depth_m + piston.root_m[2], 0.0)
+    slope = (actuator.speed_no_load_mm_s - actuator.speed_at_load_mm_s) / (
+        actuator.load_at_speed_n)
+    speed = max(actuator.speed_no_load_mm_s - slope * load_n, 0.1)
+    heave = vehicle.heave
+    return HeaveModel(total_mass_kg(vehicle) + heave.added_mass_kg, heave.linear_n_s_m,
+                      heave.quadratic_kg_m, authority_n_mm, speed)
+
+
+@dataclass(frozen=True, slots=True)
+class DepthGoal:
+    """Where the depth controller is going: a depth (m), the rate it moves at (a ramp with no
+    end, m/s; 0 for a fixed depth) and a speed not to exceed on the way (m/s; None: the
+    vehicle's own)."""
+
+    depth_m: float
+    rate_m_s: float = 0.0
+    speed_cap_m_s: float | None = None
+
+
+def mission_goal(targets: MissionTargets, reference_before_m: float, reference_m: float,
+                 dt_s: float, max_depth_m: float) -> DepthGoal:
+    """The goal of one AUTO tick, with what the mission knows ahead: a depth change goes
+    straight to its target at most at its speed (MIS_VSPD_MAX), a climb-rate leg to where its
+    rate takes it by its end (the bottom or top of a sawtooth leg) at the leg's rate, arriving
+    there at rest; a ramp with no known end is followed, its rate fed forward.
+
+    Args:
+        targets: the executor's targets this tick.
+        reference_before_m: the shaped depth reference before this tick (m).
+        reference_m: the shaped depth reference after this tick (m).
+        dt_s: tick (s).
+        max_depth_m: MAX_DEPTH (m).
+    """
+    if targets.leg_end_m is not None and targets.vertical_speed_m_s is not None:
+        return DepthGoal(min(max_depth_m, targets.leg_end_m), 0.0,
+                         abs(targets.vertical_speed_m_s))
+    if targets.depth_m is None:
+        rate = (reference_m - reference_before_m) / dt_s if dt_s > 0.0 else 0.0
+        return DepthGoal(reference_m, rate)
+    return DepthGoal(min(max_depth_m, targets.depth_m), 0.0, targets.max_vertical_speed_m_s)
 
 
 @dataclass(frozen=True, slots=True)
@@ -285,13 +340,11 @@ class HeaveSettings:
         margin: share of the piston speed the reference may use (HV_MARGIN).
         observer_rad_s: observer bandwidth (HV_OBS_BW).
         feedback_rad_s: feedback bandwidth (HV_BW).
-        speed_cap_m_s: a vertical speed the reference must not exceed, or None.
     """
 
     margin: float
     observer_rad_s: float
     feedback_rad_s: float
-    speed_cap_m_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -360,10 +413,9 @@ def _left_surface(model: HeaveModel, depth_m: float, force_n: float, descent: De
             ObserverState(depth_m, speed, -model.authority_n_mm * descent.column_mm))
 
 
-def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, goal_m: float,
-               goal_rate_m_s: float, depth_m: float, force_n: float, room_mm: float,
-               limit_mm: float, dt_s: float, submerged: bool = True,
-               ) -> tuple[HeaveTerms, HeaveState]:
+def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, goal: DepthGoal,
+               depth_m: float, force_n: float, room_mm: float, limit_mm: float, dt_s: float,
+               submerged: bool = True) -> tuple[HeaveTerms, HeaveState]:
     """One tick: observe, advance the reference, command the depth column.
 
     At the surface the model does not hold (the vehicle is partly out of the water): asked to
@@ -377,8 +429,7 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
         model: the heave model.
         settings: the HV_* parameters.
         state: the state after the previous tick.
-        goal_m: the depth to reach (m).
-        goal_rate_m_s: the goal's rate (a climb-rate leg's; 0 for a fixed goal).
+        goal: where to go.
         depth_m: measured depth (m).
         force_n: the model's net downward force at the measured strokes (N).
         room_mm: the smaller stroke room either side of the neutral stroke as observed (mm).
@@ -391,6 +442,7 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
     """
     observer = observer_step(model, state.observer, depth_m, force_n, settings.observer_rad_s,
                              dt_s, learn=submerged and not state.at_surface)
+    goal_m, goal_rate_m_s = goal.depth_m, goal.rate_m_s
     if not submerged and goal_m > depth_m:
         descent = state.descent
         if descent is not None:
@@ -404,7 +456,7 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
     reference = state.reference
     if state.at_surface and state.descent is not None:
         reference, observer = _left_surface(model, depth_m, force_n, state.descent)
-    limits = limits_for(model, settings.margin, room_mm, settings.speed_cap_m_s)
+    limits = limits_for(model, settings.margin, room_mm, goal.speed_cap_m_s)
     if abs(goal_rate_m_s) > limits.speed:
         limits = Limits(limits.jerk, limits.accel, abs(goal_rate_m_s))
     reference = reference_step(reference, goal_m, goal_rate_m_s, limits, dt_s)

@@ -14,15 +14,28 @@ service its id names in `_HANDLERS`:
 - `gcs.commands`: COMMAND_LONG / COMMAND_INT with a COMMAND_ACK for every one, SET_MODE.
 - `gcs.params_service`: PARAM_REQUEST_LIST / _READ / PARAM_SET.
 - `gcs.mission_service`: MISSION_* (mission_type 0; fence and rally empty).
+- `gcs.log_service`: LOG_REQUEST_LIST / _DATA / _END, LOG_ERASE (the runs' log.bin files).
 - here: HEARTBEAT (a ground station's feeds `vehicle.gcs_heartbeat()`), TIMESYNC, PING,
   SYSTEM_TIME, MANUAL_CONTROL, SET_POSITION_TARGET_GLOBAL_INT (depth = -alt) and
   SET_ATTITUDE_TARGET (roll and pitch from the quaternion), REQUEST_DATA_STREAM, and
   FILE_TRANSFER_PROTOCOL refused at once (`gcs.ftp_refusal`: no FTP server here).
 
 Replies go to the channel and ids that asked; telemetry (`gcs.streams`, per-channel rates),
-HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()`, MISSION_ITEM_REACHED and
-parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE go out at once when the
-mode or the armed state changes, MISSION_CURRENT when the current item or the mission does.
+HEARTBEAT at 1 Hz, STATUSTEXT from `vehicle.drain_messages()` (each also logged),
+MISSION_ITEM_REACHED and parameter echoes go to every channel. A HEARTBEAT and CURRENT_MODE
+go out at once when the mode or the armed state changes, MISSION_CURRENT when the current item
+or the mission does.
+
+Signing (`gcs.signing`): with a key, every channel's codec signs what it sends and refuses
+unsigned or badly signed frames (RADIO_STATUS and RADIO excepted) before they reach a handler;
+refusals are counted per channel (`signature_refused`), never answered, and reported once per
+partner. SETUP_SIGNING sets or removes the key and is answered with a STATUSTEXT.
+
+Isolation: every handler, every periodic step of `poll`, every telemetry builder and every
+frame packed runs through `gcs.faults.FaultLog.guard`, so an exception in one service drops
+only what it was doing: the heartbeat and the other services go on. Each distinct fault is
+broadcast once as a STATUSTEXT (ERROR) and handed to the runtime by `fault_reports()` (first
+occurrence with its exception, then a count at most once a minute) for the log.
 
 `data_to_send()` returns one entry per MAVLink frame (one UDP datagram each). An event such
 as `RebootRequested` is returned by `events()` only after `data_to_send()` has handed out the
@@ -31,9 +44,11 @@ COMMAND_ACK that answered it, so the runtime acknowledges before it acts.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -46,15 +61,32 @@ from autopilot.model.frames import quaternion_to_euler
 from autopilot.protocol.gcs import telemetry
 from autopilot.protocol.gcs.commands import CommandContext, CommandRequest, CommandService
 from autopilot.protocol.gcs.events import EndpointEvent, SystemTimeReceived
+from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs.ftp_refusal import ftp_reply
+from autopilot.protocol.gcs.log_service import (
+    NO_LOGS,
+    LogFiles,
+    LogService,
+    LogTransferConfig,
+)
 from autopilot.protocol.gcs.mission_service import MissionService
 from autopilot.protocol.gcs.params_service import ParamService, decode_name
 from autopilot.protocol.gcs.requests import VehicleIdentity
 from autopilot.protocol.gcs.routing import Outbox, Partner
+from autopilot.protocol.gcs.signing import SigningService
 from autopilot.protocol.gcs.streams import StreamSchedule
+from autopilot.protocol.gcs.wire_extras import TimesyncExt
 from autopilot.protocol.mavlink_codec import MavlinkCodec
 
-__all__ = ["ChannelStats", "EndpointEvent", "GcsEndpoint", "VehicleIdentity"]
+logger = logging.getLogger(__name__)
+
+_LOG_LEVEL = {Severity.EMERGENCY: logging.ERROR, Severity.ALERT: logging.ERROR,
+              Severity.CRITICAL: logging.ERROR, Severity.ERROR: logging.ERROR,
+              Severity.WARNING: logging.WARNING}
+"""How an operator message is logged (every one is, so that the daemon's log has each failsafe's
+trigger, repeats and clear); NOTICE and below are INFO."""
+
+__all__ = ["ChannelStats", "EndpointEvent", "FaultReport", "GcsEndpoint", "VehicleIdentity"]
 
 _STATUSTEXT_ID_MODULO = 0xFFFF
 _POSITION_IGNORE_Z = mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE
@@ -79,6 +111,7 @@ class ChannelStats:
         garbage_bytes: received bytes that belong to no decoded frame.
         sequence_gaps: breaks in a sender's sequence numbers (messages lost on the way in).
         not_for_us: messages addressed to another system or component.
+        signature_refused: frames refused for a missing, wrong or replayed signature.
     """
 
     messages_in: int = 0
@@ -88,6 +121,7 @@ class ChannelStats:
     garbage_bytes: int = 0
     sequence_gaps: int = 0
     not_for_us: int = 0
+    signature_refused: int = 0
 
 
 class _Channel:
@@ -104,9 +138,16 @@ class GcsEndpoint:
         vehicle: the core, as the protocol layer may see it.
         identity: system and component id, version and git hash.
         now: monotonic time at start, s (time_boot_ms counts from here).
+        signing_key: the MAVLink 2 signing key at boot (32 bytes), or None for none.
+        signing_timestamp: the signing timestamp at boot (`gcs.signing.boot_timestamp`).
+        log_files: the logs the log protocol serves (None: none).
+        log_transfer: the log protocol's pacing (None: the defaults).
     """
 
-    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float) -> None:
+    def __init__(self, vehicle: VehicleApi, identity: VehicleIdentity, now: float,
+                 signing_key: bytes | None = None, signing_timestamp: int = 0,
+                 log_files: LogFiles | None = None,
+                 log_transfer: LogTransferConfig | None = None) -> None:
         self._vehicle = vehicle
         self._identity = identity
         self._boot_s = now
@@ -117,7 +158,11 @@ class GcsEndpoint:
         self._tlog: list[tuple[float, bytes]] = []
         self._held_events: list[EndpointEvent] = []
         self._ready_events: list[EndpointEvent] = []
+        self._faults = FaultLog()
+        self._signing = SigningService(signing_key, signing_timestamp, now)
+        self._fault_reports: list[FaultReport] = []
         self._statustext_id = 0
+        self._texts_sent: list[StatusText] = []
         self._last_mode: tuple[Mode, bool] | None = None
         self._last_mission: tuple[int, int] | None = None
         self._guided_refused = False
@@ -130,6 +175,9 @@ class GcsEndpoint:
         self._commands = CommandService(vehicle, self._context, self._outbox)
         self._params = ParamService(vehicle.params, self._outbox, self._notify)
         self._missions = MissionService(vehicle, self._outbox, self._notify, self._limits)
+        self._logs = LogService(log_files or NO_LOGS, self._outbox, self._notify,
+                                lambda: self._vehicle.status().armed,
+                                log_transfer or LogTransferConfig())
 
     # Channels.
 
@@ -144,6 +192,7 @@ class GcsEndpoint:
         codec = MavlinkCodec(mavlink, system_id=self._identity.system_id,
                              component_id=self._identity.component_id)
         self._channels[channel] = _Channel(codec, self._now)
+        self._signing.attach(channel, codec)
 
     def remove_channel(self, channel: Hashable) -> None:
         """Stop talking on `channel`; transfers its partners had running end silently.
@@ -153,9 +202,11 @@ class GcsEndpoint:
         """
         self._channel(channel)
         del self._channels[channel]
+        self._signing.detach(channel)
         self._commands.forget_channel(channel)
         self._params.forget_channel(channel)
         self._missions.forget_channel(channel)
+        self._logs.forget_channel(channel)
         self._frames = [(ch, frame) for ch, frame in self._frames if ch != channel]
 
     def channel_stats(self, channel: Hashable) -> ChannelStats:
@@ -181,9 +232,15 @@ class GcsEndpoint:
             garbage_bytes=stats.garbage_bytes + parsed.garbage_bytes,
             sequence_gaps=stats.sequence_gaps + parsed.sequence_gaps,
             messages_in=stats.messages_in + len(parsed.messages),
+            signature_refused=stats.signature_refused + len(parsed.signature_refused),
         )
+        self._signing.after_io(state.codec)
+        for system_id, component_id in parsed.signature_refused:
+            self._signing.refused(Partner(channel, system_id, component_id), now)
+        self._send_refusal_reports()
         for message in parsed.messages:
             self._tlog.append((now, bytes(message.get_msgbuf())))
+            self._signing.accepted(channel, message)
             self._dispatch(channel, state, message, now)
         self._flush(now)
 
@@ -198,7 +255,8 @@ class GcsEndpoint:
         if not self._addressed_to_us(message):
             state.stats = replace(state.stats, not_for_us=state.stats.not_for_us + 1)
             return
-        handler(self, partner, message, now)
+        self._faults.guard(f"{message.get_type()} handler",
+                           lambda: handler(self, partner, message, now), None, now)
 
     def _addressed_to_us(self, message: Any) -> bool:
         system = getattr(message, "target_system", getattr(message, "target", 0))
@@ -213,17 +271,21 @@ class GcsEndpoint:
     def poll(self, now: float) -> None:
         """Send what is due at `now`: heartbeats, telemetry, STATUSTEXT, protocol timers."""
         self._now = now
-        status = self._vehicle.status()
-        snapshot = self._snapshot(status)
-        for text in self._vehicle.drain_messages():
-            for message in self._statustexts(text):
-                self._outbox.broadcast(message)
-        for seq in self._vehicle.drain_items_reached():
-            self._outbox.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
-        self._send_changes(snapshot)
-        self._commands.poll(now)
-        self._params.poll(now)
-        self._missions.poll(now)
+        snapshot = self._snapshot(self._vehicle.status())
+        steps: tuple[tuple[str, Callable[[], None]], ...] = (
+            ("STATUSTEXT queue", self._send_statustexts),
+            ("MISSION_ITEM_REACHED queue", self._send_items_reached),
+            ("change reports", lambda: self._send_changes(snapshot)),
+            ("command timers", lambda: self._commands.poll(now)),
+            ("parameter timers", lambda: self._params.poll(now)),
+            ("mission timers", lambda: self._missions.poll(now)),
+            ("log transfers", lambda: self._logs.poll(now)),
+        )
+        for where, step in steps:
+            self._faults.guard(where, step, None, now)
+        self._signing.poll(now)
+        self._send_refusal_reports()
+        self._faults.poll(now)
         self._flush(now)
         self._send_streams(snapshot, now)
 
@@ -231,7 +293,8 @@ class GcsEndpoint:
         """When `poll` next has something to do, s (None with no channel and no timer)."""
         deadlines = [c.schedule.next_deadline() for c in self._channels.values()]
         deadlines += [self._commands.next_deadline(), self._params.next_deadline(),
-                      self._missions.next_deadline()]
+                      self._missions.next_deadline(), self._signing.next_deadline(),
+                      self._logs.next_deadline()]
         return min((d for d in deadlines if d is not None), default=None)
 
     # Out.
@@ -247,6 +310,20 @@ class GcsEndpoint:
         """Every frame received (decoded) and sent, with the `now` it happened at, drained."""
         records, self._tlog = self._tlog, []
         return records
+
+    def texts_sent(self) -> list[StatusText]:
+        """Every STATUSTEXT sent (broadcast or to one partner) since the last call, drained."""
+        texts, self._texts_sent = self._texts_sent, []
+        return texts
+
+    def fault_reports(self) -> list[FaultReport]:
+        """Exceptions caught in the services, for the log (see `gcs.faults`), drained."""
+        reports, self._fault_reports = self._fault_reports, []
+        return reports
+
+    def signing_timestamp(self, now: float) -> int:
+        """The signing clock at `now` (for the runtime's last save at shutdown)."""
+        return self._signing.timestamp(now)
 
     def events(self) -> list[EndpointEvent]:
         """Requests for the runtime whose answers have been handed out, drained."""
@@ -273,32 +350,41 @@ class GcsEndpoint:
             raise LocalLinkError(f"unknown channel {channel!r}") from None
 
     def _snapshot(self, status: VehicleStatus) -> telemetry.Snapshot:
+        mission_total, mission_id = self._faults.guard("mission id", lambda: (
+            len(self._vehicle.mission_items()), self._missions.mission_id()), (0, 0), self._now)
         intended = self._context.intended_mode
         return telemetry.Snapshot(
             status=status,
             boot_s=self._now - self._boot_s,
-            mission_total=len(self._vehicle.mission_items()),
-            mission_id=self._missions.mission_id(),
+            mission_total=mission_total,
+            mission_id=mission_id,
             intended_mode=status.mode if intended is None else intended,
         )
 
     def _limits(self) -> MissionLimits:
         params = self._vehicle.params
-        limits = MissionLimits()
-        depth = params.value("MAX_DEPTH") if params.index_of("MAX_DEPTH") is not None else None
-        angle = params.value("ANGLE_MAX") if params.index_of("ANGLE_MAX") is not None else None
-        return MissionLimits(
-            max_depth_m=limits.max_depth_m if depth is None else depth,
-            max_angle_deg=limits.max_angle_deg if angle is None else angle,
-        )
+        return MissionLimits.from_params(
+            lambda name: params.value(name) if params.index_of(name) is not None else None)
 
     def _statustexts(self, text: StatusText) -> list[Any]:
+        self._texts_sent.append(text)
         self._statustext_id = self._statustext_id % _STATUSTEXT_ID_MODULO + 1
         return telemetry.statustext_chunks(text, self._statustext_id)
 
     def _notify(self, partner: Partner, text: StatusText) -> None:
         for message in self._statustexts(text):
             self._outbox.reply(partner, message)
+
+    def _send_statustexts(self) -> None:
+        for text in self._vehicle.drain_messages():
+            logger.log(_LOG_LEVEL.get(text.severity, logging.INFO), "STATUSTEXT %s: %s",
+                       text.severity.name, text.text)
+            for message in self._statustexts(text):
+                self._outbox.broadcast(message)
+
+    def _send_items_reached(self) -> None:
+        for seq in self._vehicle.drain_items_reached():
+            self._outbox.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
 
     def _send_changes(self, snapshot: telemetry.Snapshot) -> None:
         status = snapshot.status
@@ -317,10 +403,27 @@ class GcsEndpoint:
         for channel, state in self._channels.items():
             for msg_id in state.schedule.due(now):
                 if msg_id not in built:
-                    built[msg_id] = telemetry.BUILDERS[msg_id](snapshot)
-                self._send_frame(channel, state, built[msg_id], now)
+                    builder = telemetry.BUILDERS[msg_id]
+                    built[msg_id] = self._faults.guard(
+                        f"{builder.__name__} stream", partial(builder, snapshot), None, now)
+                if built[msg_id] is not None:
+                    self._send_frame(channel, state, built[msg_id], now)
 
     def _flush(self, now: float) -> None:
+        self._send_outbox(now)
+        for report in self._faults.drain():
+            if report.first:
+                for message in self._statustexts(StatusText(
+                        Severity.ERROR, f"internal error in {report.where}, logged")):
+                    self._outbox.broadcast(message)
+            self._fault_reports.append(report)
+        self._send_outbox(now)
+        self._held_events += self._commands.drain_events()
+        self._signing.apply_pending()
+        self._held_events += self._signing.drain_events()
+        self._held_events += self._logs.drain_events()
+
+    def _send_outbox(self, now: float) -> None:
         for outgoing in self._outbox.drain():
             if outgoing.channel is None:
                 for channel, state in self._channels.items():
@@ -328,10 +431,14 @@ class GcsEndpoint:
             elif outgoing.channel in self._channels:
                 self._send_frame(outgoing.channel, self._channels[outgoing.channel],
                                  outgoing.message, now)
-        self._held_events += self._commands.drain_events()
 
     def _send_frame(self, channel: Hashable, state: _Channel, message: Any, now: float) -> None:
-        frame = state.codec.pack(message)
+        self._signing.before_pack(state.codec, now)
+        frame = self._faults.guard(f"{message.get_type()} packing",
+                                   lambda: state.codec.pack(message), None, now)
+        self._signing.after_io(state.codec)
+        if frame is None:
+            return
         state.stats = replace(state.stats, messages_out=state.stats.messages_out + 1)
         self._frames.append((channel, frame))
         self._tlog.append((now, frame))
@@ -393,8 +500,9 @@ class GcsEndpoint:
 
     def _on_timesync(self, partner: Partner, message: Any, now: float) -> None:
         if message.tc1 == 0:
-            self._outbox.reply(partner, mavlink.MAVLink_timesync_message(
-                round(now * 1e9), message.ts1))
+            self._outbox.reply(partner, TimesyncExt(
+                tc1=round(now * 1e9), ts1=message.ts1, target_system=partner.system_id,
+                target_component=partner.component_id))
 
     def _on_ping(self, partner: Partner, message: Any, now: float) -> None:
         if message.target_system == 0 and message.target_component == 0:
@@ -439,11 +547,34 @@ class GcsEndpoint:
         decision = self._vehicle.set_guided_target(roll_rad=roll, pitch_rad=pitch)
         self._guided_result(partner, decision.accepted, decision.reason)
 
+    def _on_setup_signing(self, partner: Partner, message: Any, now: float) -> None:
+        self._notify(partner, self._signing.setup(message, self._vehicle.status().armed, now))
+
+    def _send_refusal_reports(self) -> None:
+        """To the channels that sign; never to a refused sender's channel unless it signs."""
+        for report in self._signing.drain_reports():
+            for channel in self._signing.trusted_channels():
+                for message in self._statustexts(StatusText(Severity.WARNING, report.text())):
+                    self._outbox.to_channel(channel, message)
+
     def _guided_result(self, partner: Partner, accepted: bool, reason: str) -> None:
         """Setpoint streams have no ACK: say why once when they start being refused."""
         if not accepted and not self._guided_refused:
             self._notify(partner, StatusText(Severity.WARNING, reason))
         self._guided_refused = not accepted
+
+
+    def _on_log_request_list(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_list(partner, message.start, message.end, now)
+
+    def _on_log_request_data(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_data(partner, message.id, message.ofs, message.count, now)
+
+    def _on_log_erase(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_erase(partner)
+
+    def _on_log_request_end(self, partner: Partner, message: Any, now: float) -> None:
+        self._logs.on_request_end(partner)
 
 
 _Handler = Callable[[GcsEndpoint, Partner, Any, float], None]
@@ -473,5 +604,10 @@ _HANDLERS: dict[int, _Handler] = {
     mavlink.MAVLINK_MSG_ID_MANUAL_CONTROL: GcsEndpoint._on_manual_control,
     mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: GcsEndpoint._on_position_target,
     mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: GcsEndpoint._on_attitude_target,
+    mavlink.MAVLINK_MSG_ID_SETUP_SIGNING: GcsEndpoint._on_setup_signing,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_LIST: GcsEndpoint._on_log_request_list,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_DATA: GcsEndpoint._on_log_request_data,
+    mavlink.MAVLINK_MSG_ID_LOG_ERASE: GcsEndpoint._on_log_erase,
+    mavlink.MAVLINK_MSG_ID_LOG_REQUEST_END: GcsEndpoint._on_log_request_end,
 }
 """Received message id -> handler; other ids are counted as received and ignored."""

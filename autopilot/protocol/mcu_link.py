@@ -25,14 +25,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from autopilot.core.state import (
+from autopilot.errors import LocalLinkError
+from autopilot.link_contract import (
+    PISTON_NAMES,
     CommandFlags,
     ImuCalibration,
     McuStatus,
     PistonCommand,
     SensorFrame,
 )
-from autopilot.errors import LocalLinkError
 from autopilot.protocol.dialect import reefglider_mcu as dialect
 from autopilot.protocol.mavlink_codec import MavlinkCodec, MavlinkMessage, ParseResult
 
@@ -213,7 +214,7 @@ def command_problem(command: PistonCommand) -> str | None:
     """
     if not 0 <= command.tick <= _UINT32_MAX:
         return f"tick must be 0..{_UINT32_MAX}, got {command.tick}"
-    for name, target_mm in zip(("FL", "BL", "BR", "FR"), command.target_mm, strict=True):
+    for name, target_mm in zip(PISTON_NAMES, command.target_mm, strict=True):
         if not (math.isfinite(target_mm) and 0.0 <= target_mm <= STROKE_MM):
             return f"target {name} must be within 0..{STROKE_MM:g} mm, got {target_mm}"
     known = CommandFlags.ARMED | CommandFlags.HOLD

@@ -17,11 +17,18 @@ this module only moves bytes and time between them and the OS:
 - Tasks in the one TaskGroup: the serial link (reconnecting), the PM reporter, the persister,
   the log flusher. Timers and transports are callbacks owned by this object.
 
-Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the pistons are told
-to HOLD, as the answer to the next sensor frame (the MCU accepts only a command for a tick it
+Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the core is asked
+to HOLD (`Autopilot.request_hold`), so the answer to the next sensor frame tells the pistons to
+HOLD and the tick log records that command (the MCU accepts only a command for a tick it
 has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
 and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
-closed; then the persister and the log flusher finish their last writes and the files close.
+closed; then the persister and the log flusher finish their last writes (and the signing
+timestamp its last save) and the files close.
+
+MAVLink 2 signing: the key file (`--signing-key`, `signing_files`) is read at each boot, and a
+key file others could read stops the daemon before anything starts; the endpoint does the
+signing, and asks for the key to be stored (SETUP_SIGNING) and the timestamp to be saved (at
+boot and every 30 s of it), which happens here, off the loop for the timestamp.
 
 A reboot request (param1=1) does the same and then boots again in the same process: a clean
 restart of the task group with every object rebuilt, the parameters and the mission read back
@@ -31,8 +38,9 @@ every descriptor by hand, and could not be exercised by an in-process test.
 
 An exception escaping the core in the serial callback is a bug: it is logged and the daemon
 stops with exit status 1 without sending HOLD, so the MCU's 500 ms watchdog surfaces the
-vehicle. An exception from the ground-station side is logged and that input dropped; the
-vehicle keeps flying.
+vehicle. An exception from the ground-station side is caught at the endpoint's service
+boundary (or, as a last resort, around the endpoint call), that input dropped, and logged once
+with its traceback and then as a count (`gcs.faults`); the vehicle keeps flying and talking.
 """
 
 from __future__ import annotations
@@ -43,23 +51,39 @@ import functools
 import gc
 import json
 import logging
+import logging.handlers
 import signal
 import subprocess
 from collections.abc import Hashable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
 
+from pymavlink.dialects.v20 import ardupilotmega
+
 from autopilot.core.autopilot import Autopilot, TickRecord
+from autopilot.core.mission_items import MissionLimits, check_mission
 from autopilot.core.params import ParamStore, default_param_specs
+from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
+from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
+    LogEraseRequested,
     RebootRequested,
     ShutdownRequested,
     StorageWriteRequested,
     SystemTimeReceived,
 )
+from autopilot.protocol.gcs.faults import FaultLog, FaultReport
+from autopilot.protocol.gcs.log_service import LogTransferConfig
+from autopilot.protocol.gcs.signing import (
+    SigningEvent,
+    SigningKeyChanged,
+    SigningTimestampDue,
+    boot_timestamp,
+)
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
+from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
     LinkLost,
@@ -68,6 +92,7 @@ from autopilot.protocol.mcu_link import (
     SensorFrameReceived,
     TickGap,
 )
+from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
 from autopilot.runtime.config import Config
 from autopilot.runtime.gcs_transport import (
@@ -78,22 +103,28 @@ from autopilot.runtime.gcs_transport import (
     open_or_explain,
 )
 from autopilot.runtime.logs import (
+    BINLOG_NAME,
     DAEMON_LOG_NAME,
     PM_NAME,
-    TICKLOG_NAME,
     TLOG_NAME,
+    BinLog,
     BufferedLog,
     LogFlusher,
-    TickLog,
     Tlog,
     make_run_dir,
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
+from autopilot.runtime.run_logs import RunLogs
 from autopilot.runtime.serial_port import SerialLink
+from autopilot.runtime.signing_files import read_key, read_timestamp, write_key, write_timestamp
 from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
 
+DAEMON_LOG_MAX_BYTES = 4 * 1024 * 1024
+DAEMON_LOG_BACKUPS = 4
+"""`daemon.log` is rotated by size (daemon.log.1 ... .4): at most 20 MB of text per boot, however
+long it runs and whatever repeats in it."""
 HOLD_WAIT_S = 0.5  # how long shutdown waits for a frame to answer with HOLD (the MCU's watchdog)
 
 
@@ -137,10 +168,15 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     items, messages = store.load_mission()
     notices += messages
     if items:
-        decision = autopilot.replace_mission(items)
-        if not decision.accepted:
-            notices += store.keep_refused_copy(store.mission_path, [decision.reason],
-                                               "no mission")
+        check = check_mission(items, MissionLimits.from_params(params.value))
+        refusal = None if check.accepted else check.reason
+        if refusal is None:
+            decision = autopilot.replace_mission(items)
+            refusal = None if decision.accepted else decision.reason
+        if refusal is not None:
+            notices += [StatusText(Severity.WARNING, f"stored mission refused: {refusal}"),
+                        store.move_aside(store.mission_path, refusal, "no mission",
+                                         tag="refused")]
     for notice in notices:
         autopilot.notify(notice)
     return autopilot
@@ -156,11 +192,14 @@ class Daemon:
         identity: what the GCS endpoint reports as the vehicle's version.
         autopilot: the core, loaded (`load_core`); the constructor does no I/O.
         store: the data directory the core was loaded from.
+        signing_key: the MAVLink 2 signing key read at boot (`signing_files.read_key`).
+        signing_timestamp: the saved signing timestamp (`signing_files.read_timestamp`).
     """
 
     def __init__(self, config: Config, clock: LoopClock, run_dir: Path,
                  identity: VehicleIdentity, autopilot: Autopilot,
-                 store: DataStore) -> None:
+                 store: DataStore, signing_key: bytes | None = None,
+                 signing_timestamp: int = 0) -> None:
         self._config = config
         self._clock = clock
         self._loop = asyncio.get_running_loop()
@@ -169,27 +208,43 @@ class Daemon:
         self.outcome = Outcome.STOP
 
         self.autopilot = autopilot
-        self._persister = Persister(store, autopilot.params, autopilot)
+        self._persister = Persister(store, autopilot.params, autopilot,
+                                    notify=autopilot.notify)
+        self._store = store
+        self._signing_key = signing_key
+        self._background: set[asyncio.Task[None]] = set()
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
+        self._open_failures_at_loss = 0
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
         self._hold_sent = asyncio.Event()
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
-        self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now())
+        self.binlog = BinLog(run_dir / BINLOG_NAME,
+                             dataflash.TickLayout(dataflash.record_columns(TickRecord)),
+                             dataflash.Build(identity.sw_version, identity.git_hash))
+        max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
+        self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
+                                max_bytes, self._tell_operator)
+        self.endpoint = GcsEndpoint(
+            self.autopilot, identity, clock.now(), signing_key=signing_key,
+            signing_timestamp=boot_timestamp(signing_timestamp, clock.now() + clock.unix_offset_s),
+            log_files=self.run_logs,
+            log_transfer=LogTransferConfig(bytes_per_s=config.log_rate_kb_s * 1e3))
         self._inbox = GcsInbox(self._loop, self)
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
         self._gcs_timer: asyncio.TimerHandle | None = None
+        self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
-        self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
+        self._params_version = autopilot.params.version()
         self.tlog = Tlog(run_dir / TLOG_NAME, clock.unix_offset_s)
         self._pm_log = BufferedLog(run_dir / PM_NAME)
-        self._flusher = LogFlusher([self.ticklog, self.tlog, self._pm_log])
+        self._flusher = LogFlusher([self.binlog, self.tlog, self._pm_log], self._tell_operator)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -216,7 +271,8 @@ class Daemon:
 
     async def run(self) -> Outcome:
         """Run until a stop; returns how the boot ended."""
-        self.ticklog.open()
+        self.binlog.open_with(self.autopilot.params.values(), self._param_default)
+        await self.run_logs.scan()
         self.tlog.open()
         self._pm_log.open()
         try:
@@ -230,6 +286,7 @@ class Daemon:
                 pm_task = group.create_task(self._report_perf())
                 group.create_task(self._persister.run())
                 group.create_task(self._flusher.run())
+                group.create_task(self.run_logs.run())
                 await self._stop.wait()
                 if self.outcome is not Outcome.FAILED:
                     await self._hold_pistons()
@@ -238,19 +295,24 @@ class Daemon:
                 self._close_gcs()
                 self._cancel_timers()
                 self._write_perf(final=True)
+                if self._signing_key is not None:
+                    await self._save_signing_timestamp(
+                        self.endpoint.signing_timestamp(self._clock.now()))
                 self._persister.stop()
                 self._flusher.stop()
+                self.run_logs.stop()
         finally:
             self._close_gcs()
             self._cancel_timers()
             self._flusher.stop()
-            for log in (self.ticklog, self.tlog, self._pm_log):
+            for log in (self.binlog, self.tlog, self._pm_log):
                 log.close()
         logger.info("boot ended: %s", self.outcome.name)
         return self.outcome
 
     async def _hold_pistons(self) -> None:
         """Answer the next sensor frame with HOLD (see the module docstring)."""
+        self.autopilot.request_hold()
         self._hold_requested = True
         try:
             await asyncio.wait_for(self._hold_sent.wait(), HOLD_WAIT_S)
@@ -272,8 +334,21 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
+        """The serial device went away (USB unplugged: it is reopened by path as soon as it is
+        back) or came back; both are logged and told to the operator."""
+        device = self._config.serial.device
         if not connected:
-            logger.warning("MCU serial link down; the link watchdog will report the silence")
+            if self._stop.is_set():
+                return
+            self._open_failures_at_loss = self._serial.open_failures
+            logger.warning("MCU serial %s lost; reopening it when it returns (the link "
+                           "watchdog reports the silence meanwhile)", device)
+            self.autopilot.notify(StatusText(Severity.WARNING, "MCU serial lost, reconnecting"))
+        elif self._serial.opens > 1:
+            logger.warning("MCU serial %s back after %d failed opens (open number %d)", device,
+                           self._serial.open_failures - self._open_failures_at_loss,
+                           self._serial.opens)
+            self.autopilot.notify(StatusText(Severity.NOTICE, "MCU serial reconnected"))
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -283,17 +358,23 @@ class Daemon:
                     result = self.autopilot.tick(event.frame)
                     command = result.command
                     if self._hold_requested and not self._hold_sent.is_set():
-                        command = replace(self.autopilot.hold_command(), tick=command.tick)
                         logger.info("pistons told to HOLD at %s mm",
                                     ", ".join(f"{mm:.1f}" for mm in command.target_mm))
                         self._hold_sent.set()
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
-                    self.ticklog.append_row(result.record.row())
+                    self.binlog.append_row(result.record.row())
+                    if self.autopilot.params.version() != self._params_version:
+                        self._params_version = self.autopilot.params.version()
+                        self.binlog.append_params(self.autopilot.params.values(),
+                                                  self._param_default)
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
+                    else:
+                        logger.warning("MCU restarted: tick %d after %d", event.got,
+                                       event.expected - 1)
                 elif isinstance(event, LinkRestored):
                     logger.info("MCU link restored")
                     self.autopilot.mcu_link_restored()
@@ -302,6 +383,14 @@ class Daemon:
             logger.exception("the control path failed; stopping without HOLD "
                              "(the MCU watchdog surfaces the vehicle)")
             self.request_stop(Outcome.FAILED)
+
+    def _tell_operator(self, text: str, problem: bool) -> None:
+        """A STATUSTEXT from the runtime (logs): ERROR for a problem, INFO otherwise."""
+        self.autopilot.notify(StatusText(Severity.ERROR if problem else Severity.INFO, text))
+        self._pump_gcs()
+
+    def _param_default(self, name: str) -> float:
+        return self.autopilot.params.spec(name).default
 
     def _arm_mcu_timer(self) -> None:
         deadline = self._mcu.next_deadline()
@@ -342,22 +431,17 @@ class Daemon:
         self._channel_transport.pop(channel, None)
         self.endpoint.remove_channel(channel)
 
-    def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None:
+    def data_received(self, channel: GcsChannel, data: bytes) -> None:
         """A bounded slice of a partner's bytes, from the inbox."""
-        try:
-            self.endpoint.receive_data(channel, data, self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station input from %s dropped", channel)
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station input",
+                               lambda: self.endpoint.receive_data(channel, data, now), None, now)
         self._pump_gcs()
 
     def _on_gcs_timer(self) -> None:
         self._gcs_timer = None
-        try:
-            self.endpoint.poll(self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station endpoint poll failed")
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station poll", lambda: self.endpoint.poll(now), None, now)
         self._pump_gcs()
 
     def _pump_gcs(self) -> None:
@@ -368,6 +452,12 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        for text in self.endpoint.texts_sent():
+            self.binlog.append_text(text.text)
+        self._gcs_faults.poll(self._clock.now())
+        for report in self.endpoint.fault_reports() + self._gcs_faults.drain():
+            self.gcs_errors += report.count
+            _log_fault(report)
         for event in self.endpoint.events():
             if isinstance(event, RebootRequested):
                 logger.info("reboot requested by a ground station")
@@ -378,8 +468,13 @@ class Daemon:
             elif isinstance(event, StorageWriteRequested):
                 done = functools.partial(self._storage_written, event.token)
                 self._persister.request_write(event.params, event.mission, done)
+            elif isinstance(event, LogEraseRequested):
+                logger.info("log erase requested by a ground station")
+                self.run_logs.request_erase()
             elif isinstance(event, SystemTimeReceived):
                 logger.debug("ground station time %d us", event.unix_time_us)
+            else:
+                self._on_signing_event(event)
         if self._transports:
             deadline = self.endpoint.next_deadline()
             if self._gcs_timer is not None:
@@ -387,6 +482,31 @@ class Daemon:
                 self._gcs_timer = None
             if deadline is not None:
                 self._gcs_timer = self._loop.call_at(deadline, self._on_gcs_timer)
+
+    def _on_signing_event(self, event: SigningEvent) -> None:
+        if isinstance(event, SigningKeyChanged):
+            self._signing_key = event.key
+            try:
+                write_key(self._config.signing_key_path, event.key)
+            except OSError as err:
+                logger.error("signing key not saved in %s: %s", self._config.signing_key_path, err)
+                self.autopilot.notify(StatusText(Severity.ERROR,
+                                                 f"signing key not saved: {err.strerror}"))
+        elif isinstance(event, SigningTimestampDue):
+            task = self._loop.create_task(self._save_signing_timestamp(event.timestamp))
+            self._background.add(task)
+            task.add_done_callback(self._background.discard)
+        else:
+            logger.warning("MAVLink signing: refused packets from %d/%d on %s%s",
+                           event.partner.system_id, event.partner.component_id,
+                           event.partner.channel,
+                           f" and {event.others} other partners" if event.others else "")
+
+    async def _save_signing_timestamp(self, timestamp: int) -> None:
+        try:
+            await asyncio.to_thread(write_timestamp, self._store, timestamp)
+        except OSError as err:
+            logger.error("signing timestamp not saved: %s", err)
 
     def _storage_written(self, token: int, ok: bool) -> None:
         self.endpoint.finish_command(token, ok, self._clock.now())
@@ -417,18 +537,31 @@ class Daemon:
                         summary.max_latency_s * 1e3)
 
 
+def _log_fault(report: FaultReport) -> None:
+    """A ground-station fault: the first time with its traceback, then counts."""
+    if report.first:
+        logger.error("%s failed, input dropped (repeats are counted): %s", report.where,
+                     report.error, exc_info=report.exception)
+    else:
+        logger.error("%s failed %d more times (%d in all): %s", report.where, report.count,
+                     report.total, report.error)
+
+
 async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     """One boot: a log folder, the daemon, signal handlers for its lifetime."""
+    signing_key = read_key(config.signing_key_path)  # a bad key file: refused before anything
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
-    handler = logging.FileHandler(run_dir / DAEMON_LOG_NAME)
+    handler = logging.handlers.RotatingFileHandler(
+        run_dir / DAEMON_LOG_NAME, maxBytes=DAEMON_LOG_MAX_BYTES, backupCount=DAEMON_LOG_BACKUPS)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(handler)
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
         store = DataStore(config.data_dir)
-        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store)
+        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store,
+                        signing_key=signing_key, signing_timestamp=read_timestamp(store))
         # Everything loaded so far (the MAVLink dialects' thousands of classes, the core) lives
         # for the whole boot; a full collection walking it takes 8-12 ms, which showed as the
         # p99 of the frame-to-command latency. Freezing it leaves the collector only what the
@@ -452,7 +585,14 @@ async def run(config: Config) -> int:
 
     Returns:
         The process exit status: 0 after a clean stop, 1 after a failure of the control path.
+
+    Raises:
+        LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
+    require_crc_check(ardupilotmega, reefglider_mcu)
+    # pymavlink logs every signed frame's fate ("new stream", "sig mismatch") at INFO, before
+    # it has checked the signature: anyone could fill the log. Refusals are counted instead.
+    logging.getLogger("pymavlink").setLevel(logging.WARNING)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)

@@ -10,6 +10,7 @@ import pytest
 from autopilot.core.heave import (
     CAPTURE,
     SINKING_BELOW_M,
+    DepthGoal,
     HeaveModel,
     HeaveSettings,
     Limits,
@@ -107,7 +108,7 @@ def test_closed_loop_on_the_model_settles_without_overshoot() -> None:
     state = heave_start(MODEL, depth, rate, MODEL.authority_n_mm * -31.0)
     column, rows = -31.0, []
     for k in range(round(30.0 / DT)):
-        terms, state = heave_step(MODEL, settings, state, 0.58, 0.0, depth,
+        terms, state = heave_step(MODEL, settings, state, DepthGoal(0.58), depth,
                                   MODEL.authority_n_mm * column, 19.0, 100.0, DT)
         column += max(-4.8 * DT, min(4.8 * DT, terms.column_mm - column))  # piston speed
         depth, rate = _plant(depth, rate, column, 3.1)
@@ -129,13 +130,13 @@ def test_start_is_bumpless() -> None:
 def test_from_the_surface_heavy_until_it_sinks_then_back_to_neutral() -> None:
     settings = HeaveSettings(0.8, 1.0, 0.5)
     state = heave_start(MODEL, 0.0, 0.0, -5.0)
-    terms, state = heave_step(MODEL, settings, state, 0.5, 0.0, 0.0, -5.0, 45.0, 100.0, DT,
+    terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.0, -5.0, 45.0, 100.0, DT,
                               submerged=False)
     assert terms.column_mm == 100.0 and state.at_surface and state.descent is None
-    terms, state = heave_step(MODEL, settings, state, 0.5, 0.0, SINKING_BELOW_M + 0.001, 0.5,
+    terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), SINKING_BELOW_M + 0.001, 0.5,
                               45.0, 100.0, DT, submerged=False)
     assert state.descent is not None
     assert terms.column_mm < 5.0  # back towards where the strokes passed neutral
-    terms, state = heave_step(MODEL, settings, state, 0.5, 0.0, 0.03, 0.0, 45.0, 100.0, DT)
+    terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.03, 0.0, 45.0, 100.0, DT)
     assert not state.at_surface and state.reference.depth_m > 0.03
     assert state.observer.offset_n > 0.0  # lighter than the model: neutral at a smaller column

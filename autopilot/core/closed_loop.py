@@ -1,0 +1,189 @@
+"""The mode's command when armed, and the closed-loop controller's state across ticks.
+
+`mode_command` is what each mode commands: SURFACE and MANUAL open loop (`actuation`); the
+closed-loop modes through the hover latch (`hover`: a closed latch keeps the pistons still) and
+otherwise one `ClosedLoop.step`, STABILIZE's targets from the pilot's sticks (roll and pitch up to
+ANGLE_MAX) and its buoyancy column straight from the pilot's z.
+
+`ClosedLoop` holds the three PIDs' state, CTRL_TYPE 2's depth state (`autopilot.core.heave`: with
+CTRL_TYPE 2 the depth column of ALT_HOLD, GUIDED and AUTO comes from there, towards the mode's
+depth target or, in AUTO, the mission's goal, and these modes do not hover), the controller kind it
+was built for (CTRL_TYPE) and whether it must restart. A restart (every change into a closed-loop
+mode, every arm, a change of CTRL_TYPE, a gap between frames longer than MAX_CONTROL_DT_S) puts the
+set points on the measured state and initialises the PIDs from where the pistons are, so that
+control takes over without a jump (bumpless transfer). The PIDs and the allocation themselves are
+`autopilot.core.control`; the set points `autopilot.core.setpoints`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from autopilot.core.actuation import Actuation, Pilot
+from autopilot.core.control import (
+    ControllerState,
+    ControlOutput,
+    FloatArray,
+    controller_bumpless,
+    controller_step,
+)
+from autopilot.core.estimation import Estimate
+from autopilot.core.heave import (
+    SURFACED_ABOVE_M,
+    DepthGoal,
+    HeaveState,
+    HeaveTerms,
+    heave_model,
+    heave_start,
+    heave_step,
+)
+from autopilot.core.hover import HoverLatch
+from autopilot.core.modes import TRAITS
+from autopilot.core.params import ControllerType
+from autopilot.core.setpoints import SetPoints, Targets, measured_rates, measurement
+from autopilot.core.settings import Settings
+from autopilot.core.state import Mode
+from autopilot.model.vehicle import VehicleModel
+
+MAX_CONTROL_DT_S = 0.5  # a longer gap between frames restarts the controller
+
+
+class ClosedLoop:
+    """The PIDs' state, CTRL_TYPE 2's depth state, and when they must be rebuilt."""
+
+    def __init__(self, vehicle: VehicleModel) -> None:
+        self._vehicle = vehicle
+        self._state = ControllerState()
+        self._kind: ControllerType | None = None
+        self._restart = True
+        self._heave: HeaveState | None = None
+        self.heave_terms: HeaveTerms | None = None
+        """CTRL_TYPE 2's last depth command and its parts (None when it did not run)."""
+
+    def restart(self) -> None:
+        """Rebuild the state (bumpless) at the next step."""
+        self._restart = True
+        self._heave = None
+
+    def select(self, kind: ControllerType) -> None:
+        """The controller kind this tick uses; a change restarts the controller."""
+        if kind is not self._kind:
+            self._kind = kind
+            self._restart = True
+
+    def step(
+        self,
+        settings: Settings,
+        estimate: Estimate,
+        dt_s: float,
+        set_points: SetPoints,
+        actuation: Actuation,
+        depth_override_mm: float | None,
+        depth_goal: DepthGoal | None = None,
+    ) -> ControlOutput:
+        """One closed-loop tick: shape the set points, then the PIDs and the allocation.
+
+        Args:
+            settings: this tick's settings (the kind is `select`ed from them first).
+            estimate: this tick's estimate.
+            dt_s: time since the last frame, s.
+            set_points: the targets and set points (advanced here).
+            actuation: the allocation, the feed-forward and where the pistons are.
+            depth_override_mm: STABILIZE: the pilot's buoyancy column in place of the depth PID.
+            depth_goal: CTRL_TYPE 2 in a mode with a depth target: the depth column comes from
+                `autopilot.core.heave` towards this goal in place of the depth PID.
+
+        Returns:
+            The controller's output (its stroke is the wanted command).
+        """
+        kind = settings.controller
+        rho = settings.water_density_kg_m3
+        allocation = actuation.allocation(rho)
+        measured = measurement(estimate)
+        if self._restart:
+            set_points.restart(estimate, settings.limits)
+        else:
+            set_points.advance(dt_s, settings.limits)
+        feed_forward = actuation.feed_forward(rho, set_points.attitude_rad)
+        rates = measured_rates(estimate)
+        planned = set_points.planned_rates()
+        if self._restart:
+            self._state = controller_bumpless(
+                kind, allocation, gains=settings.gains, targets=set_points.current(),
+                measured=measured, feed_forward=feed_forward,
+                stroke_mm=actuation.known_mm(estimate, rho), measured_rates=rates,
+                target_rates=planned,
+            )
+            self._restart = False
+        self.heave_terms = None
+        if depth_goal is not None:
+            depth_override_mm = self._heave_column(settings, estimate, dt_s, depth_goal,
+                                                   actuation)
+        output, self._state = controller_step(
+            kind, allocation, gains=settings.gains, weights=settings.weights, state=self._state,
+            targets=set_points.current(), measured=measured, feed_forward=feed_forward, dt_s=dt_s,
+            depth_override_mm=depth_override_mm, measured_rates=rates, target_rates=planned,
+        )
+        return output
+
+    def _heave_column(self, settings: Settings, estimate: Estimate, dt_s: float,
+                      goal: DepthGoal, actuation: Actuation) -> float:
+        """CTRL_TYPE 2: the depth column (mm) from `autopilot.core.heave`."""
+        rho = settings.water_density_kg_m3
+        allocation = actuation.allocation(rho)
+        model = heave_model(self._vehicle, float(allocation.authority[0]), rho, estimate.depth_m)
+        force_n = float(allocation.wrench(actuation.known_mm(estimate, rho))[0])
+        if self._heave is None:  # starts from this tick's measurements: nothing to advance
+            self._heave = heave_start(model, estimate.depth_m, estimate.depth_rate_m_s, force_n)
+            dt_s = 0.0
+        lower, upper = float(np.max(actuation.lower_mm)), float(np.min(actuation.upper_mm))
+        neutral_mm = (float(np.mean(allocation.trim_mm))
+                      + self._heave.observer.offset_n / model.authority_n_mm)
+        room_mm = max(min(neutral_mm - lower, upper - neutral_mm), 1.0)
+        self.heave_terms, self._heave = heave_step(
+            model, settings.heave, self._heave, goal, estimate.depth_m, force_n, room_mm,
+            upper - lower, dt_s, submerged=estimate.depth_m > SURFACED_ABOVE_M,
+        )
+        return self.heave_terms.column_mm
+
+
+def mode_command(
+    mode: Mode, pilot: Pilot, settings: Settings, estimate: Estimate, dt_s: float, *,
+    set_points: SetPoints, hover: HoverLatch, control: ClosedLoop, actuation: Actuation,
+) -> tuple[FloatArray, ControlOutput | None]:
+    """The stroke an armed `mode` wants this tick, and the controller's output when it ran.
+
+    Args:
+        mode: the mode.
+        pilot: the pilot's sticks.
+        settings: this tick's settings.
+        estimate: this tick's estimate.
+        dt_s: time since the last frame, s.
+        set_points: the targets (STABILIZE sets them from the sticks) and the set points.
+        hover: the hover latch.
+        control: the closed-loop controller.
+        actuation: the actuation path.
+    """
+    rho = settings.water_density_kg_m3
+    if mode is Mode.SURFACE:
+        return actuation.surface_mm(), None
+    if mode is Mode.MANUAL:
+        return actuation.manual_mm(pilot, rho), None
+    if mode is Mode.STABILIZE:
+        x, y, _, _ = pilot
+        angle_max_rad = settings.limits.angle_max_rad
+        set_points.targets = Targets(estimate.depth_m, y * angle_max_rad, -x * angle_max_rad)
+    control.select(settings.controller)
+    targets = set_points.targets
+    sent_mm = actuation.sent_mm
+    if hover.holds(estimate, targets, settings.hover) and sent_mm is not None:
+        return sent_mm, None
+    override = actuation.pilot_buoyancy_mm(pilot) if mode is Mode.STABILIZE else None
+    goal = None
+    if settings.controller is ControllerType.CASCADE and TRAITS[mode].depth_target:
+        goal = set_points.goal if mode is Mode.AUTO else None
+        goal = DepthGoal(targets.depth_m) if goal is None else goal
+    output = control.step(settings, estimate, dt_s, set_points, actuation, override, goal)
+    hovers = TRAITS[mode].hovers and goal is None  # CTRL_TYPE 2 holds depth itself
+    hover.consider(estimate, targets, set_points.arrived(), hovers, settings.hover)
+    return output.stroke_mm, output
