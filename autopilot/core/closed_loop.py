@@ -17,6 +17,8 @@ control takes over without a jump (bumpless transfer). The PIDs and the allocati
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from autopilot.core.actuation import Actuation, Pilot
@@ -124,6 +126,8 @@ class ClosedLoop:
             targets=set_points.current(), measured=measured, feed_forward=feed_forward, dt_s=dt_s,
             depth_override_mm=depth_override_mm, measured_rates=rates, target_rates=planned,
         )
+        if self.heave_terms is not None:
+            output = dataclasses.replace(output, heave=self.heave_terms)
         return output
 
     def _heave_column(self, settings: Settings, estimate: Estimate, dt_s: float,
@@ -142,9 +146,21 @@ class ClosedLoop:
         room_mm = max(min(neutral_mm - lower, upper - neutral_mm), 1.0)
         self.heave_terms, self._heave = heave_step(
             model, settings.heave, self._heave, goal, estimate.depth_m, force_n, room_mm,
-            upper - lower, dt_s, submerged=estimate.depth_m > SURFACED_ABOVE_M,
+            upper - lower, dt_s, submerged=_submerged(estimate),
         )
         return self.heave_terms.column_mm
+
+
+BOOTED_UNDER_PA = 101325.0 + 2000.0
+"""A depth zero (the pressure at boot) above a standard atmosphere by more than 20 cm of water
+means the vehicle booted under water (the SITL can start it there): its zero is no surface."""
+
+
+def _submerged(estimate: Estimate) -> bool:
+    """Whether CTRL_TYPE 2 may trust its heave model: deeper than SURFACED_ABOVE_M below the
+    zero, or a zero that is not the surface."""
+    return (estimate.depth_m > SURFACED_ABOVE_M
+            or estimate.surface_pressure_pa > BOOTED_UNDER_PA)
 
 
 def mode_command(

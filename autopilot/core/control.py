@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from autopilot.core.heave import HeaveTerms
 from autopilot.core.params import ControllerType
 from autopilot.core.setpoints import AxisRates, Measurement, Targets
 from autopilot.model.allocation import AllocationWeights, allocate_bounded
@@ -266,6 +267,7 @@ class ControlOutput:
         wrench_wanted: wrench rows Z, K, M asked of the allocation (3,).
         wrench_achieved: linearised wrench of `stroke_mm` (3,).
         blocked: per axis +1/-1 when the allocation could not meet it upwards/downwards.
+        heave: CTRL_TYPE 2's depth command and its parts when it gave the depth column.
     """
 
     stroke_mm: FloatArray
@@ -273,6 +275,7 @@ class ControlOutput:
     wrench_wanted: FloatArray
     wrench_achieved: FloatArray
     blocked: tuple[int, int, int]
+    heave: HeaveTerms | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -301,12 +301,16 @@ class HeaveTerms:
         feedback_n: M (wc^2 depth error + 2 wc speed error).
         offset_n: the observed buoyancy offset, cancelled.
         column_mm: the command as mm of the depth mixer column.
+        reference_m: the reference depth this tick (m).
+        reference_rate_m_s: its rate (m/s, positive down).
     """
 
     feed_forward_n: float
     feedback_n: float
     offset_n: float
     column_mm: float
+    reference_m: float = math.nan
+    reference_rate_m_s: float = math.nan
 
 
 def heave_command(model: HeaveModel, ref: Reference, observed: ObserverState,
@@ -329,7 +333,7 @@ def heave_command(model: HeaveModel, ref: Reference, observed: ObserverState,
                                 + 2.0 * w * (ref.rate_m_s - observed.rate_m_s))
     column = (feed_forward + feedback - observed.offset_n) / model.authority_n_mm
     return HeaveTerms(feed_forward, feedback, observed.offset_n,
-                      max(-limit_mm, min(limit_mm, column)))
+                      max(-limit_mm, min(limit_mm, column)), ref.depth_m, ref.rate_m_s)
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,6 +16,7 @@ from autopilot.core.control import ControlOutput, FloatArray, PidTerms
 from autopilot.core.estimation import Estimate
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.health import Health
+from autopilot.core.heave import HeaveTerms
 from autopilot.core.modes import TRAITS
 from autopilot.core.setpoints import Targets
 from autopilot.core.state import Mode, SystemState, VehicleStatus
@@ -23,6 +24,7 @@ from autopilot.link_contract import PistonCommand, Quad, SensorFrame
 
 _NAN4: Quad = (math.nan, math.nan, math.nan, math.nan)
 _IDLE_TERMS = PidTerms(0.0, 0.0, 0.0, 0.0)
+_NO_HEAVE = HeaveTerms(math.nan, math.nan, math.nan, math.nan)
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,7 +32,9 @@ class TickRecord:
     """Everything one tick used and decided, flat, for the per-tick log (units in the names).
 
     Angles in rad, depth positive down, pistons FL, BL, BR, FR in mm, wrench rows Z (N, down),
-    K and M (N m); targets NaN when the mode has none; PID terms in mm of their mixer column.
+    K and M (N m); targets NaN when the mode has none; PID terms in mm of their mixer column;
+    the heave_* columns CTRL_TYPE 2's reference depth and rate, observed buoyancy offset (N,
+    down), feed-forward and feedback (N), NaN when it did not give the depth column.
     """
 
     t_s: float
@@ -106,6 +110,11 @@ class TickRecord:
     ctrl_type: int
     hovering: int
     mission_seq: int
+    heave_ref_m: float
+    heave_ref_rate_m_s: float
+    heave_offset_n: float
+    heave_ff_n: float
+    heave_fb_n: float
 
     @classmethod
     def columns(cls) -> tuple[str, ...]:
@@ -233,6 +242,7 @@ def record_of(
         want = [float(w) for w in output.wrench_wanted]
         got = [float(w) for w in output.wrench_achieved]
         blocked = output.blocked
+    heave = _NO_HEAVE if output is None or output.heave is None else output.heave
     status = status_of(snapshot)
     q, rates, calib = frame.quat_wxyz, frame.rate_body_rad_s, frame.imu_calib
     meas, est, alloc, cmd = frame.piston_mm, estimate.piston_mm, wanted_mm, command.target_mm
@@ -268,6 +278,9 @@ def record_of(
         cmd_flags=int(command.flags), mode=int(snapshot.mode), armed=int(snapshot.armed),
         failsafe_bits=snapshot.failsafe_bits, ctrl_type=snapshot.controller,
         hovering=int(snapshot.hovering), mission_seq=status.mission_current,
+        heave_ref_m=heave.reference_m, heave_ref_rate_m_s=heave.reference_rate_m_s,
+        heave_offset_n=heave.offset_n, heave_ff_n=heave.feed_forward_n,
+        heave_fb_n=heave.feedback_n,
     )
 
 

@@ -28,6 +28,10 @@ TICK_S = SimulatedMcu.TICK_S
 PERTURBED = Perturbation(mass_pct=5.0, drag_pct=-5.0, added_mass_pct=5.0)
 """The plant against the model: 5 % heavier (neutral moves from 50 to 81 mm), 5 % less drag,
 5 % more added mass."""
+PAPER_STEP_BOUND_S = 9.98
+"""The minimum time of the paper's step (0.17 m -> 0.58 m, rest to rest, either way within
+0.03 s) on PERTURBED: `reefglider-bound --from 0.17 --to 0.58 --mass-pct 5 --drag-pct -5
+--added-mass-pct 5`; tests/sim/test_bound.py checks it."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,6 +11,7 @@ from autopilot.model.vehicle import load_vehicle
 from sitl.bound import HeaveModel, check_on_plant, minimum_time, settle_bound_s
 from sitl.bound_cli import main
 from sitl.plant import Plant, PlantConfig
+from tests.closed_loop.harness import PAPER_STEP_BOUND_S, PERTURBED
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +81,11 @@ def test_command_refuses_bad_arguments(capsys: pytest.CaptureFixture[str]) -> No
     assert "a depth is >= 0" in capsys.readouterr().err
     assert main(["--from", "0.2", "--to", "0.5", "--mass-pct", "20", "--no-check"]) == 2
     assert "outside the stroke" in capsys.readouterr().err
+
+
+def test_the_closed_loop_tests_bound_is_the_perturbed_plants() -> None:
+    plant = Plant(load_vehicle(), PlantConfig(perturbation=PERTURBED, floor_depth_m=None))
+    zero = plant.initial_state(None, (100.0,) * 4).depth_m
+    heave = HeaveModel.from_plant(plant)
+    down = minimum_time(heave, zero + 0.17, zero + 0.58).time_s
+    assert down == pytest.approx(PAPER_STEP_BOUND_S, abs=0.05)
