@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.core.mission import MissionTargets
+from autopilot.core.mission_types import MissionTargets
 from autopilot.model.hydrostatics import GRAVITY_M_S2
 from autopilot.model.mass import total_mass_kg
 from autopilot.model.vehicle import VehicleModel
