@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: sim test lint typecheck pytest firmware firmware-test bench soak clean
+.PHONY: sim test lint typecheck pytest firmware firmware-test bench soak fuzz clean
 FIRMWARE_BUILD := build/firmware
 
 $(BIN)/python:
@@ -64,6 +64,22 @@ test: lint typecheck firmware-test pytest
 # repeating (SOAK_ARGS=--minutes 10 for a short one).
 soak: $(VENV)/.installed-test
 	$(BIN)/python bench/soak.py $(or $(SOAK_ARGS),--hours 24)
+
+# Coverage-guided fuzzing (atheris) of the GCS endpoint, signed and not, the MCU link and the
+# file readers, FUZZ_SECONDS each; prints libFuzzer's figures (inputs tried, coverage).
+FUZZ_SECONDS ?= 120
+$(VENV)/.installed-fuzz: $(BIN)/python setup.cfg pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[test,sim,fuzz]'
+	touch $@ $(VENV)/.installed $(VENV)/.installed-test
+
+fuzz: $(VENV)/.installed-fuzz
+	for target in gcs gcs-signed mcu files; do \
+		echo "== $$target"; \
+		$(BIN)/python bench/fuzz.py --target $$target -- -max_total_time=$(FUZZ_SECONDS) \
+			> $(VENV)/fuzz-$$target.log 2>&1; status=$$?; \
+		grep -E "INITED|DONE|ERROR" $(VENV)/fuzz-$$target.log; \
+		[ $$status -eq 0 ] || { tail -40 $(VENV)/fuzz-$$target.log; exit 1; }; \
+	done
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .pytest_cache .ruff_cache

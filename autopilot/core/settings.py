@@ -10,6 +10,7 @@ rebuilds it only when the store's version moves, so a tick reads plain attribute
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from autopilot.core.arming import ArmingSettings
@@ -20,8 +21,10 @@ from autopilot.core.hardware_checks import FollowConfig
 from autopilot.core.health import Freshness
 from autopilot.core.heave import HeaveSettings
 from autopilot.core.hover import HoverBands
+from autopilot.core.mission_items import MissionLimits
 from autopilot.core.mission_types import EndAction, MissionConfig
 from autopilot.core.params import ControllerType, FailsafeAction, ParamStore
+from autopilot.core.positioning import nav_config
 from autopilot.core.setpoints import Limits
 from autopilot.model.allocation import AllocationWeights
 from autopilot.model.vehicle import VehicleModel
@@ -117,6 +120,8 @@ class Settings:
                 yaw_settle_s=value("MIS_YAW_SETTLE"),
                 yaw_gain=value("MIS_YAW_GAIN"),
                 end_action=EndAction(int(value("MIS_END_ACTION"))),
+                nav=nav_config(params),
+                loiter_span_m=value("NAV_LOIT_SPAN"),
             ),
             hover=HoverBands(value("HOVER_BAND"), value("HOVER_ATT_BAND"), value("HOVER_TIME")),
             heave=HeaveSettings(value("HV_MARGIN"), value("HV_OBS_BW"), value("HV_BW")),
@@ -168,6 +173,15 @@ def failsafe_settings(params: ParamStore) -> FailsafeSettings:
 def _action(failsafe: Failsafe, value: float) -> FailsafeAction:
     action = FailsafeAction(int(value))
     return min(action, FailsafeAction.WARN) if failsafe in WARN_ONLY else action
+
+
+def mission_limits(value: Callable[[str], float | None]) -> MissionLimits:
+    """The upload limits with MAX_DEPTH and ANGLE_MAX read through `value` (None: the default),
+    for the protocol and the runtime, which see the parameters through `ParamAccess`."""
+    default = MissionLimits()
+    depth, angle = value("MAX_DEPTH"), value("ANGLE_MAX")
+    return MissionLimits(max_depth_m=default.max_depth_m if depth is None else depth,
+                         max_angle_deg=default.max_angle_deg if angle is None else angle)
 
 
 def param_problems(params: ParamStore) -> list[str]:

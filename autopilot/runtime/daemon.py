@@ -62,8 +62,9 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega
 
 from autopilot.core.autopilot import Autopilot, TickRecord
-from autopilot.core.mission_items import MissionLimits, check_mission
+from autopilot.core.mission_items import check_mission
 from autopilot.core.params import ParamStore, default_param_specs
+from autopilot.core.settings import mission_limits
 from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.dialect import reefglider_mcu
@@ -94,7 +95,7 @@ from autopilot.protocol.mcu_link import (
 )
 from autopilot.runtime import dataflash
 from autopilot.runtime.clock import LoopClock, process_cpu_s, resident_mb
-from autopilot.runtime.config import Config
+from autopilot.runtime.config import Config, GcsTransport
 from autopilot.runtime.gcs_transport import (
     GcsChannel,
     GcsInbox,
@@ -168,7 +169,7 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     items, messages = store.load_mission()
     notices += messages
     if items:
-        check = check_mission(items, MissionLimits.from_params(params.value))
+        check = check_mission(items, mission_limits(params.value))
         refusal = None if check.accepted else check.reason
         if refusal is None:
             decision = autopilot.replace_mission(items)
@@ -225,7 +226,8 @@ class Daemon:
 
         self.binlog = BinLog(run_dir / BINLOG_NAME,
                              dataflash.TickLayout(dataflash.record_columns(TickRecord)),
-                             dataflash.Build(identity.sw_version, identity.git_hash))
+                             dataflash.Build(identity.sw_version, identity.git_hash),
+                             lambda: self._clock.now() + self._clock.unix_offset_s)
         max_bytes = None if config.log_max_mb is None else round(config.log_max_mb * 1e6)
         self.run_logs = RunLogs(config.log_dir, run_dir, lambda: self.binlog.bytes_written,
                                 max_bytes, self._tell_operator)
@@ -420,11 +422,13 @@ class Daemon:
 
     def channel_opened(self, channel: GcsChannel) -> None:
         """A transport has a new partner."""
+        datagram = True
         for transport in self._transports:
             if str(transport.url) == channel.url:
                 self._channel_transport[channel] = transport
+                datagram = transport.url.transport is not GcsTransport.TCPIN
                 break
-        self.endpoint.add_channel(channel)
+        self.endpoint.add_channel(channel, datagram=datagram)
         self._pump_gcs()
 
     def channel_closed(self, channel: GcsChannel) -> None:
