@@ -80,7 +80,7 @@ class Autopilot:
         self._pilot: Pilot = (0.0, 0.0, 0.5, 0.0)
         self._set_points = SetPoints()
         self._hover = HoverLatch()
-        self._control = ClosedLoop()
+        self._control = ClosedLoop(vehicle)
         self._actuation = Actuation(vehicle)
         self._mission = MissionSupervisor()
         self._positioning = PositionKeeper(params)
@@ -137,6 +137,7 @@ class Autopilot:
         outcome = self._mission.step(now, dt_s, settings.limits)
         if not isinstance(outcome, Completed):
             self._set_points.targets = outcome.targets
+            self._set_points.goal = outcome.goal
             return
         self._messages.append(outcome.message)
         if outcome.end_action is EndAction.HOLD_DEPTH and self._check_mode(Mode.ALT_HOLD).accepted:

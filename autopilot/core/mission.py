@@ -478,8 +478,9 @@ class MissionExecutor:
     def _targets(self) -> MissionTargets:
         run = self._run
         if run is not None and run.vertical_speed_m_s is not None:
+            leg_end_m = max(0.0, self._depth_m + run.vertical_speed_m_s * self._item().param1)
             return MissionTargets(None, self._roll_rad, self._pitch_rad, run.vertical_speed_m_s,
-                                  None)
+                                  None, leg_end_m)
         if run is not None and run.rate_m_s is not None:
             return MissionTargets(self._depth_m, self._roll_rad, self._pitch_rad, None,
                                   run.rate_m_s)

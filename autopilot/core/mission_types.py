@@ -111,6 +111,8 @@ class MissionTargets:
             positive descending); None otherwise.
         max_vertical_speed_m_s: how fast the depth reference may move towards `depth_m`
             (m/s, a magnitude); None for no limit.
+        leg_end_m: during a climb-rate leg, the depth its rate takes the target to by the
+            leg's end (the planned bottom or top of a sawtooth leg, m); None otherwise.
     """
 
     depth_m: float | None
@@ -118,6 +120,7 @@ class MissionTargets:
     pitch_rad: float
     vertical_speed_m_s: float | None = None
     max_vertical_speed_m_s: float | None = None
+    leg_end_m: float | None = None
 
 
 def shape_depth_reference(reference_m: float, targets: MissionTargets, dt_s: float) -> float:

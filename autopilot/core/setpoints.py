@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 from autopilot.core.estimation import Estimate
+from autopilot.core.heave import DepthGoal
 from autopilot.core.state import Mode
 
 
@@ -131,10 +132,12 @@ class Limits:
 
 
 class SetPoints:
-    """The requested targets (`targets`) and the shaped set points the PIDs track."""
+    """The requested targets (`targets`) and the shaped set points the PIDs track; in AUTO also
+    the depth goal with what the mission knows ahead (`goal`, for CTRL_TYPE 2)."""
 
     def __init__(self) -> None:
         self.targets = Targets(0.0, 0.0, 0.0)
+        self.goal: DepthGoal | None = None
         self._profile = DepthProfile(0.0, 0.0)
         self._attitude = (0.0, 0.0)
         self._attitude_rate = (0.0, 0.0)

@@ -19,6 +19,7 @@ from autopilot.core.estimation import EstimatorConfig
 from autopilot.core.failsafe import WARN_ONLY, Failsafe, FailsafeSettings
 from autopilot.core.hardware_checks import FollowConfig
 from autopilot.core.health import Freshness
+from autopilot.core.heave import HeaveSettings
 from autopilot.core.hover import HoverBands
 from autopilot.core.mission_items import MissionLimits
 from autopilot.core.mission_types import EndAction, MissionConfig
@@ -71,6 +72,7 @@ class Settings:
     weights: AllocationWeights
     mission: MissionConfig
     hover: HoverBands
+    heave: HeaveSettings
     limits: Limits
     freshness: Freshness
     failsafes: FailsafeSettings
@@ -122,6 +124,7 @@ class Settings:
                 loiter_span_m=value("NAV_LOIT_SPAN"),
             ),
             hover=HoverBands(value("HOVER_BAND"), value("HOVER_ATT_BAND"), value("HOVER_TIME")),
+            heave=HeaveSettings(value("HV_MARGIN"), value("HV_OBS_BW"), value("HV_BW")),
             limits=Limits(
                 max_depth_m=value("MAX_DEPTH"),
                 angle_max_deg=value("ANGLE_MAX"),

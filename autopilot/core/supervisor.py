@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from autopilot.core.estimation import Estimate
+from autopilot.core.heave import DepthGoal, mission_goal
 from autopilot.core.mission import MissionExecutor
 from autopilot.core.mission_types import EndAction, Measured, MissionConfig, shape_depth_reference
 from autopilot.core.origin import GlobalOrigin
@@ -47,9 +48,11 @@ def now_of(estimate: Estimate | None, position: PositionEstimate | None = None) 
 
 @dataclass(frozen=True, slots=True)
 class Steer:
-    """The mission goes on: the controllers' targets this tick."""
+    """The mission goes on: the controllers' targets this tick, and the depth goal with what the
+    mission knows ahead (`heave.mission_goal`)."""
 
     targets: Targets
+    goal: DepthGoal
 
 
 @dataclass(frozen=True, slots=True)
@@ -184,6 +187,7 @@ class MissionSupervisor:
             depth_m = self._reference_m if targets.depth_m is None else targets.depth_m
             return Completed(executor.end_action, depth_m,
                              StatusText(Severity.INFO, "Mission complete"))
+        before_m = self._reference_m
         self._reference_m = min(limits.max_depth_m,
                                 shape_depth_reference(self._reference_m, targets, dt_s))
         angle_max_rad = limits.angle_max_rad
@@ -191,7 +195,7 @@ class MissionSupervisor:
             self._reference_m,
             max(-angle_max_rad, min(angle_max_rad, targets.roll_rad)),
             max(-angle_max_rad, min(angle_max_rad, targets.pitch_rad)),
-        ))
+        ), mission_goal(targets, before_m, self._reference_m, dt_s, limits.max_depth_m))
 
     def drain_reached(self) -> list[int]:
         """Items completed since the last call, in order, each once."""
