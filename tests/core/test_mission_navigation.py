@@ -7,8 +7,9 @@ import math
 
 import pytest
 
-from autopilot.core.mission import EndAction, Measured, MissionConfig, MissionExecutor
+from autopilot.core.mission import MissionExecutor
 from autopilot.core.mission_items import LOCAL_SCALE, Frame, MissionCommand
+from autopilot.core.mission_types import EndAction, Measured, MissionConfig
 from autopilot.core.navigation import NavConfig
 from autopilot.core.origin import GlobalOrigin
 from autopilot.core.position import GlideModel, PositionEstimate

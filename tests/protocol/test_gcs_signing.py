@@ -24,7 +24,7 @@ from autopilot.protocol.gcs.signing import (
     key_from_passphrase,
 )
 from autopilot.protocol.gcs_endpoint import GcsEndpoint
-from tests.protocol.fakes import IDENTITY, FakeGcs, FakeVehicle, Harness
+from tests.protocol.fakes import IDENTITY, MODEL, FakeGcs, FakeVehicle, Harness
 
 KEY = key_from_passphrase("reef-glider-2026")
 OTHER_KEY = key_from_passphrase("someone else")
@@ -48,7 +48,8 @@ def _setup(gcs: FakeGcs, key: bytes, timestamp: int = T0) -> object:
 def _signed_harness(*extra: FakeGcs) -> tuple[Harness, FakeGcs]:
     owner = FakeGcs("usb", system_id=255, component_id=190)
     h = Harness(owner, *extra)
-    h.endpoint = GcsEndpoint(h.vehicle, IDENTITY, now=0.0, signing_key=KEY, signing_timestamp=T0)
+    h.endpoint = GcsEndpoint(h.vehicle, IDENTITY, now=0.0, signing_key=KEY, signing_timestamp=T0,
+                             model=MODEL)
     for g in (owner, *extra):
         h.endpoint.add_channel(g.channel)
     _sign(owner, KEY)
@@ -204,7 +205,7 @@ def test_frames_signed_before_a_restart_are_refused_after_it() -> None:
     owner.mav.signing.timestamp = h.endpoint.signing_timestamp(h.now)
     captured = owner.pack(_arm(owner))
     reboot = GcsEndpoint(FakeVehicle(), IDENTITY, now=0.0, signing_key=KEY,
-                         signing_timestamp=boot_timestamp(saved, 0.0))
+                         signing_timestamp=boot_timestamp(saved, 0.0), model=MODEL)
     reboot.add_channel("usb")
     reboot.receive_data("usb", captured, 0.0)
     assert reboot.channel_stats("usb").signature_refused == 1
@@ -214,4 +215,4 @@ def test_frames_signed_before_a_restart_are_refused_after_it() -> None:
 @pytest.mark.parametrize("key", [b"short", bytes(33)])
 def test_a_boot_key_of_the_wrong_length_is_a_local_error(key: bytes) -> None:
     with pytest.raises(LocalLinkError):
-        GcsEndpoint(FakeVehicle(), IDENTITY, now=0.0, signing_key=key)
+        GcsEndpoint(FakeVehicle(), IDENTITY, now=0.0, signing_key=key, model=MODEL)
