@@ -175,7 +175,7 @@ class Snapshot:
     battery_full_v: float
     controller: int
     hovering: bool
-    position: PositionStatus | None
+    position: PositionStatus | None = None
 
 
 def status_of(snapshot: Snapshot) -> VehicleStatus:

@@ -29,7 +29,7 @@ from autopilot.protocol.gcs.mission_service import (
 from autopilot.protocol.gcs.routing import Outbox, Partner
 from autopilot.protocol.gcs.wire_extras import MissionAckExt, MissionCountExt, MissionCurrentExt
 from gcs_scripts.formats import read_mission
-from tests.protocol.fakes import FakeGcs, FakeVehicle, Harness, extra_fields
+from tests.protocol.fakes import FakeGcs, FakeVehicle, Harness, extra_fields, fake_position
 
 CHANGE_ALT, LOITER_TIME, DELAY, YAW, JUMP, SPEED, ATT_TIME = 30, 19, 112, 115, 177, 178, 42703
 REL_ALT_INT, MISSION_FRAME = 6, 2
@@ -99,7 +99,7 @@ def test_upload_with_mission_request_int_and_final_ack_with_opaque_id() -> None:
     assert ack["type"] == MissionResult.ACCEPTED and ack["mission_type"] == 0
     assert ack["opaque_id"] == mission_opaque_id(tuple(items)) != 0
     assert (ack["target_system"], ack["target_component"]) == (255, 190)
-    assert h.vehicle.mission == tuple(items)
+    assert repr(h.vehicle.mission) == repr(tuple(items))  # NaN (a heading left alone) too
 
 
 def test_download_in_any_order_with_count_and_opaque_id() -> None:
@@ -183,7 +183,7 @@ def test_out_of_sequence_items_are_dropped_and_the_expected_one_requested() -> N
     for seq in (1, 2, 3):
         h.send(gcs, item_int(gcs, items[seq]))
     assert [a["type"] for a in acks(gcs)] == [MissionResult.ACCEPTED]
-    assert h.vehicle.mission == tuple(items)
+    assert repr(h.vehicle.mission) == repr(tuple(items))  # NaN (a heading left alone) too
 
 
 def test_second_gcs_starting_an_upload_mid_way_is_denied_and_first_completes() -> None:
@@ -215,7 +215,7 @@ def test_new_count_from_the_same_partner_restarts() -> None:
     h.send(gcs, gcs.mav.mission_count_encode(1, 1, 5, 0))
     h.send(gcs, item_int(gcs, setpoint_mission(5)[0]))
     upload(h, gcs, items)
-    assert h.vehicle.mission == tuple(items)
+    assert repr(h.vehicle.mission) == repr(tuple(items))  # NaN (a heading left alone) too
 
 
 def test_count_over_capacity_is_no_space_and_old_mission_kept() -> None:
@@ -405,7 +405,7 @@ def test_upload_fed_byte_by_byte_gives_the_same_result(bytewise: bool) -> None:
     h.bytewise = bytewise
     items = setpoint_mission(5)
     upload(h, gcs, items)
-    assert h.vehicle.mission == tuple(items)
+    assert repr(h.vehicle.mission) == repr(tuple(items))  # NaN (a heading left alone) too
     assert acks(gcs)[0]["opaque_id"] == mission_opaque_id(tuple(items))
 
 
@@ -429,6 +429,7 @@ def test_the_projects_mission_files_upload_and_download_unchanged(path: Path) ->
              for i in file_items]
     gcs = FakeGcs("operator")
     h = Harness(gcs)
+    h.vehicle.current = replace(h.vehicle.current, position=fake_position(None))  # navigation
     upload(h, gcs, items)
     assert [a["type"] for a in acks(gcs)] == [MissionResult.ACCEPTED]
-    assert h.vehicle.mission == tuple(items)
+    assert repr(h.vehicle.mission) == repr(tuple(items))  # NaN (a heading left alone) too
