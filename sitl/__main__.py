@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import functools
 import logging
 import math
 import sys
@@ -15,6 +16,7 @@ from autopilot.core.state import Mode
 from autopilot.errors import VehicleFileError
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
+from sitl import inprocess
 from sitl.faults import LinkFaults
 from sitl.headless import GcsActions
 from sitl.runner import (
@@ -32,6 +34,7 @@ EPILOG = """examples:
   reefglider-sitl                                   floating at the surface, real time, Ctrl-C stops
   reefglider-sitl --speedup max --duration 300 --arm --mode ALT_HOLD --target-depth 0.5
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
+  reefglider-sitl --mission missions/depth_hold.toml --in-process --truth t.csv
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
 """
@@ -128,9 +131,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="ReefGlider in software: the plant and MCU emulator on a pseudo-terminal, "
                     "with the autopilot daemon on its other end.")
     run = parser.add_argument_group("the simulation")
-    run.add_argument("--speedup", type=_speedup, default=1.0, metavar="X|max",
+    run.add_argument("--speedup", type=_speedup, default=argparse.SUPPRESS, metavar="X|max",
                      help="real time times X (default 1); max: lockstep, as fast as the daemon "
                           "answers")
+    run.add_argument("--in-process", action="store_true",
+                     help="lockstep in this process: the daemon's objects driven by a plain "
+                          "loop, no pty, socket or daemon process (the same truth file and tick "
+                          "log as --speedup max, faster)")
     run.add_argument("--seed", type=int, default=0, help="seed of all noise (default 0)")
     run.add_argument("--duration", type=_positive, metavar="S",
                      help="simulated seconds to run, then exit 0 (default: until Ctrl-C)")
@@ -182,6 +189,18 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         MissionFileError: the mission file cannot be read.
         ValueError: a combination of options that does not go together.
     """
+    given = hasattr(args, "speedup")  # absent when not on the command line
+    speedup = args.speedup if given else 1.0
+    if args.in_process:
+        if given and args.speedup is not None:
+            raise ValueError("--in-process is lockstep only: drop --speedup (or give max)")
+        if args.gcs:
+            raise ValueError("--in-process opens no socket: no --gcs (its ground station is "
+                             "the headless one; use --speedup max to fly with QGroundControl)")
+        if args.no_autopilot or args.open_loop is not None:
+            raise ValueError("--in-process runs the daemon's objects itself: no "
+                             "--no-autopilot or --open-loop")
+        speedup = None
     items = None if args.mission is None else tuple(read_mission(args.mission))
     actions = GcsActions(arm=args.arm, mode=args.mode, target_depth_m=args.target_depth,
                          target_attitude_deg=args.target_attitude, mission=items,
@@ -193,7 +212,7 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
     else:
         choice = DaemonChoice.SPAWN
     return RunnerConfig(
-        speedup=args.speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
+        speedup=speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
         water_density_kg_m3=args.water, start_depth_m=args.start_depth, truth_file=args.truth,
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
         daemon=choice, open_loop_mm=args.open_loop,
@@ -210,8 +229,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = config_from_args(args)
     except (MissionFileError, ValueError) as exc:
         parser.error(str(exc))
+    say = functools.partial(print, flush=True)
     try:
-        return asyncio.run(run(config, lambda line: print(line, flush=True)))
+        if args.in_process:
+            return inprocess.run(config, say)
+        return asyncio.run(run(config, say))
     except (VehicleFileError, OSError) as exc:
         print(f"reefglider-sitl: error: {exc}", file=sys.stderr)
         return 2

@@ -1,23 +1,33 @@
-"""The runner's headless ground station: MAVLink 2 over UDP, as any ground station talks.
+"""The runner's headless ground station: MAVLink 2 as any ground station talks it.
 
-The runner adds `--gcs udpout:127.0.0.1:PORT` to the daemon's command line, PORT being the
-local port `GcsClient.open()` bound; the daemon sends there and the client answers to whatever
-address the vehicle's datagrams came from, like QGroundControl on 14550. Nothing here reaches
-into the daemon: arming, modes, setpoints and missions go over the wire and are acknowledged
-(or refused) the way a real ground station would see.
+`GroundStation` is the protocol, sans-IO: bytes from the vehicle go to `receive`, frames to
+the vehicle leave through `_transmit`, and what it has learnt (the vehicle's HEARTBEAT, COMMAND_ACK
+results, the mission upload's progress, the items reached) is plain state. Two shells drive it:
 
-pymavlink's ardupilotmega dialect is used as a codec (`MavlinkCodec`), never `mavutil`.
-Waits (`command`, `upload_mission`) are bounded by wall-clock time-outs; progress events
-(heartbeat seen, mission items reached) are asyncio events the runner awaits.
+- `GcsClient` (here): a UDP socket in the event loop. The runner adds
+  `--gcs udpout:127.0.0.1:PORT` to the daemon's command line, PORT being the local port
+  `GcsClient.open()` bound; the daemon sends there and the client answers to whatever address
+  the vehicle's datagrams came from, like QGroundControl on 14550. Waits (`command`,
+  `upload_mission`, `synchronise`) are bounded by wall-clock time-outs. `drain()` reads every
+  datagram already received, so that the lockstep can see, before it advances the plant, what
+  the daemon sent while it answered a frame.
+- `sitl.inprocess.InProcessGcs`: the same protocol fed straight into the daemon's `GcsEndpoint`
+  in one process.
+
+Nothing here reaches into the daemon: arming, modes, setpoints and missions go over the wire and
+are acknowledged (or refused) the way a real ground station would see. pymavlink's
+ardupilotmega dialect is used as a codec (`MavlinkCodec`), never `mavutil`.
 """
 
 from __future__ import annotations
 
 import asyncio
+import functools
 import math
+import socket
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any, cast
+from dataclasses import dataclass
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -33,6 +43,7 @@ _ATTITUDE_ONLY_MASK = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
                        | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
                        | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
                        | mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE)
+_DATAGRAM_MAX = 65536
 
 
 class GcsTimeout(TimeoutError):
@@ -54,8 +65,25 @@ class VehicleHeartbeat:
     system_status: int
 
 
-class GcsClient(asyncio.DatagramProtocol):
-    """One ground station on a local UDP port, talking to one vehicle.
+@dataclass
+class MissionUpload:
+    """One mission upload in progress.
+
+    Attributes:
+        items: the mission, seq 0 first.
+        result: the vehicle's final MAV_MISSION_RESULT once it came, else None.
+        last_sent: the last item sent (-1 before the first).
+        answers: messages of the vehicle in this upload so far (requests and the ACK).
+    """
+
+    items: tuple[Item, ...]
+    result: int | None = None
+    last_sent: int = -1
+    answers: int = 0
+
+
+class GroundStation:
+    """The headless ground station's side of MAVLink, without I/O.
 
     Args:
         vehicle_system_id: the vehicle's MAVLink system id.
@@ -67,55 +95,52 @@ class GcsClient(asyncio.DatagramProtocol):
         self._codec = MavlinkCodec(mavlink, system_id=GCS_SYSTEM_ID, component_id=GCS_COMPONENT_ID)
         self._vehicle_id = vehicle_system_id
         self._on_text = on_text
-        self._transport: asyncio.DatagramTransport | None = None
-        self._peer: tuple[str, int] | None = None
-        self._acks: dict[int, asyncio.Future[int]] = {}
-        self._mission: _Upload | None = None
-        self.heartbeat_seen = asyncio.Event()
-        self.heartbeat_received = asyncio.Event()
         self.heartbeat: VehicleHeartbeat | None = None
+        self.acks: dict[int, int] = {}
+        self.upload: MissionUpload | None = None
         self.items_reached: list[int] = []
         self.mission_total: int | None = None
-        self.mission_done = asyncio.Event()
+        self.mission_complete = False
+        self.timesync_answers: set[int] = set()
 
-    async def open(self, host: str = "127.0.0.1") -> int:
-        """Bind a free UDP port on host and return it (the daemon's `udpout` target)."""
-        loop = asyncio.get_running_loop()
-        transport, _ = await loop.create_datagram_endpoint(lambda: self, local_addr=(host, 0))
-        port: int = transport.get_extra_info("sockname")[1]
-        return port
+    # ------------------------------------------------------------------ the shell's part
 
-    def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        self._transport = cast(asyncio.DatagramTransport, transport)
+    def _transmit(self, frame: bytes) -> None:
+        """Send one frame to the vehicle (the shell's job)."""
+        raise NotImplementedError
 
-    def close(self) -> None:
-        """Close the socket."""
-        if self._transport is not None:
-            self._transport.close()
-            self._transport = None
+    def _changed(self) -> None:
+        """Called after every message of the vehicle was handled (the shell may wake waiters)."""
 
-    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
+    # ------------------------------------------------------------------ receiving
+
+    def receive(self, data: bytes) -> None:
+        """Bytes from the vehicle (one datagram, or any slice of a stream)."""
         result = self._codec.parse(data)
         for message in result.messages:
             if (message.get_srcSystem(), message.get_srcComponent()) != (
                     self._vehicle_id, VEHICLE_COMPONENT_ID):
                 continue
-            self._peer = (str(addr[0]), int(addr[1]))
             handler = _HANDLERS.get(message.get_type())
             if handler is not None:
                 handler(self, message)
+            self._changed()
 
     # ------------------------------------------------------------------ sending
 
     def _send(self, message: Any) -> None:
-        if self._transport is None or self._peer is None:
-            return
-        self._transport.sendto(self._codec.pack(message), self._peer)
+        self._transmit(self._codec.pack(message))
 
     def send_heartbeat(self) -> None:
         """One GCS HEARTBEAT (the runner sends one per second of vehicle time)."""
         self._send(mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+
+    def send_timesync(self, token: int) -> None:
+        """A TIMESYNC request (tc1 = 0) whose answer echoes `token` in ts1: everything sent
+        before it has been handled once the answer is in `timesync_answers`."""
+        self.timesync_answers.discard(token)
+        self._send(mavlink.MAVLink_timesync_message(0, token))
 
     def send_depth_target(self, depth_m: float) -> None:
         """SET_POSITION_TARGET_GLOBAL_INT with only z used: alt = -depth (m), relative frame."""
@@ -131,6 +156,162 @@ class GcsClient(asyncio.DatagramProtocol):
         self._send(mavlink.MAVLink_set_attitude_target_message(
             0, self._vehicle_id, VEHICLE_COMPONENT_ID, _ATTITUDE_ONLY_MASK, q, 0.0, 0.0, 0.0, 0.0))
 
+    def send_command(self, command: int, params: Sequence[float]) -> None:
+        """COMMAND_LONG (up to seven parameters, the rest 0); its result lands in `acks`."""
+        padded = [float(p) for p in params] + [0.0] * (7 - len(params))
+        self.acks.pop(command, None)
+        self._send(mavlink.MAVLink_command_long_message(
+            self._vehicle_id, VEHICLE_COMPONENT_ID, command, 0, *padded))
+
+    def start_upload(self, items: Sequence[Item]) -> MissionUpload:
+        """MISSION_COUNT for `items`; the vehicle's requests are answered as they come."""
+        upload = MissionUpload(tuple(items))
+        self.upload = upload
+        self.items_reached.clear()
+        self.mission_complete = False
+        self.mission_total = None
+        self._send(mavlink.MAVLink_mission_count_message(
+            self._vehicle_id, VEHICLE_COMPONENT_ID, len(upload.items), MISSION_TYPE))
+        return upload
+
+    def finish_upload(self, upload: MissionUpload) -> None:
+        """The upload is over (answered or abandoned): the mission counts from now on."""
+        self.upload = None
+        if upload.result == mavlink.MAV_MISSION_ACCEPTED:
+            self.mission_total = len(upload.items)
+
+    # ------------------------------------------------------------------ handlers
+
+    def _on_heartbeat(self, message: Any) -> None:
+        armed = bool(message.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.heartbeat = VehicleHeartbeat(message.custom_mode, armed, message.system_status)
+
+    def _on_command_ack(self, message: Any) -> None:
+        self.acks[int(message.command)] = int(message.result)
+
+    def _on_timesync(self, message: Any) -> None:
+        if message.tc1 != 0:
+            self.timesync_answers.add(int(message.ts1))
+
+    def _on_mission_request(self, message: Any) -> None:
+        upload = self.upload
+        if upload is None or message.mission_type != MISSION_TYPE:
+            return
+        if not 0 <= message.seq < len(upload.items):
+            return
+        item = upload.items[message.seq]
+        self._send(mavlink.MAVLink_mission_item_int_message(
+            self._vehicle_id, VEHICLE_COMPONENT_ID, message.seq, item.frame, item.command,
+            item.current, item.autocontinue, item.param1, item.param2, item.param3, item.param4,
+            item.x, item.y, item.z, MISSION_TYPE))
+        upload.last_sent = message.seq
+        upload.answers += 1
+
+    def _on_mission_ack(self, message: Any) -> None:
+        upload = self.upload
+        if upload is not None and message.mission_type == MISSION_TYPE and upload.result is None:
+            upload.result = int(message.type)
+            upload.answers += 1
+
+    def _on_item_reached(self, message: Any) -> None:
+        self.items_reached.append(int(message.seq))
+        if self.mission_total is not None and message.seq >= self.mission_total - 1:
+            self.mission_complete = True
+
+    def _on_mission_current(self, message: Any) -> None:
+        total = getattr(message, "total", 0)
+        if total:
+            self.mission_total = int(total)
+        past_end = self.mission_total is not None and message.seq >= self.mission_total
+        if past_end or getattr(message, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE:
+            self.mission_complete = True
+
+    def _on_statustext(self, message: Any) -> None:
+        text = message.text
+        if isinstance(text, bytes):
+            text = text.decode("utf-8", "replace")
+        self._on_text(int(message.severity), str(text).rstrip("\x00"))
+
+
+class GcsClient(GroundStation):
+    """One ground station on a local UDP port, talking to one vehicle.
+
+    Args:
+        vehicle_system_id: the vehicle's MAVLink system id.
+        on_text: called with (severity, text) for every STATUSTEXT from the vehicle.
+    """
+
+    def __init__(self, vehicle_system_id: int,
+                 on_text: Callable[[int, str], None] = lambda severity, text: None) -> None:
+        super().__init__(vehicle_system_id, on_text)
+        self._socket: socket.socket | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._peer: tuple[str, int] | None = None
+        self._progress = asyncio.Event()
+        self._timesync_token = 0
+        self.heartbeat_seen = asyncio.Event()
+        self.mission_done = asyncio.Event()
+
+    async def open(self, host: str = "127.0.0.1") -> int:
+        """Bind a free UDP port on host and return it (the daemon's `udpout` target)."""
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setblocking(False)
+        sock.bind((host, 0))
+        self._socket = sock
+        self._loop = asyncio.get_running_loop()
+        self._loop.add_reader(sock.fileno(), self.drain)
+        port: int = sock.getsockname()[1]
+        return port
+
+    def close(self) -> None:
+        """Close the socket."""
+        if self._socket is not None:
+            if self._loop is not None:
+                self._loop.remove_reader(self._socket.fileno())
+            self._socket.close()
+            self._socket = None
+
+    def drain(self) -> None:
+        """Handle every datagram received so far (the loop calls it when the socket is readable;
+        the lockstep calls it before each tick)."""
+        sock = self._socket
+        while sock is not None:
+            try:
+                data, addr = sock.recvfrom(_DATAGRAM_MAX)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # ICMP port unreachable from an earlier send, on some systems
+                continue
+            self._peer = (str(addr[0]), int(addr[1]))
+            self.receive(data)
+
+    def _transmit(self, frame: bytes) -> None:
+        if self._socket is None or self._peer is None:
+            return
+        try:
+            self._socket.sendto(frame, self._peer)
+        except OSError:
+            pass  # a full socket buffer or an unreachable peer: lost, as UDP is
+
+    def _changed(self) -> None:
+        if self.heartbeat is not None:
+            self.heartbeat_seen.set()
+        if self.mission_complete:
+            self.mission_done.set()
+        self._progress.set()
+
+    async def _until(self, condition: Callable[[], bool], timeout_s: float) -> bool:
+        """Wait until condition holds, re-checked after each message (False after timeout_s
+        of wall-clock time)."""
+        try:
+            async with asyncio.timeout(timeout_s):
+                while not condition():
+                    self._progress.clear()
+                    await self._progress.wait()
+        except TimeoutError:
+            return condition()
+        return True
+
     async def command(self, command: int, params: Sequence[float], timeout_s: float) -> int:
         """COMMAND_LONG, then wait for its COMMAND_ACK.
 
@@ -145,18 +326,11 @@ class GcsClient(asyncio.DatagramProtocol):
         Raises:
             GcsTimeout: no ACK in time.
         """
-        padded = [float(p) for p in params] + [0.0] * (7 - len(params))
-        future: asyncio.Future[int] = asyncio.get_running_loop().create_future()
-        self._acks[command] = future
-        self._send(mavlink.MAVLink_command_long_message(
-            self._vehicle_id, VEHICLE_COMPONENT_ID, command, 0, *padded))
-        try:
-            return await asyncio.wait_for(future, timeout_s)
-        except TimeoutError:
-            raise GcsTimeout(f"no COMMAND_ACK for {_command_name(command)} within "
-                             f"{timeout_s:g} s") from None
-        finally:
-            self._acks.pop(command, None)
+        self.send_command(command, params)
+        if not await self._until(lambda: command in self.acks, timeout_s):
+            raise GcsTimeout(f"no COMMAND_ACK for {command_name(command)} within "
+                             f"{timeout_s:g} s")
+        return self.acks.pop(command)
 
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
         """The mission upload protocol: MISSION_COUNT, an item per request, the final ACK.
@@ -173,104 +347,46 @@ class GcsClient(asyncio.DatagramProtocol):
         Raises:
             GcsTimeout: the vehicle stopped answering.
         """
-        upload = _Upload(tuple(items))
-        self._mission = upload
-        self.items_reached.clear()
         self.mission_done.clear()
-        self.mission_total = None
-        self._send(mavlink.MAVLink_mission_count_message(
-            self._vehicle_id, VEHICLE_COMPONENT_ID, len(items), MISSION_TYPE))
+        upload = self.start_upload(items)
         try:
             while upload.result is None:
-                upload.changed.clear()
-                try:
-                    await asyncio.wait_for(upload.changed.wait(), timeout_s)
-                except TimeoutError:
+                answered = functools.partial(_answered_since, upload, upload.answers)
+                if not await self._until(answered, timeout_s):
                     raise GcsTimeout(f"mission upload stalled after item {upload.last_sent} "
-                                     f"of {len(items)} ({timeout_s:g} s without an answer)"
-                                     ) from None
+                                     f"of {len(upload.items)} ({timeout_s:g} s without an "
+                                     "answer)")
         finally:
-            self._mission = None
-        if upload.result == mavlink.MAV_MISSION_ACCEPTED:
-            self.mission_total = len(items)
+            self.finish_upload(upload)
         return upload.result
 
-    # ------------------------------------------------------------------ receiving
-
-    def _on_heartbeat(self, message: Any) -> None:
-        armed = bool(message.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-        self.heartbeat = VehicleHeartbeat(message.custom_mode, armed, message.system_status)
-        self.heartbeat_seen.set()
-        self.heartbeat_received.set()
-
-    def _on_command_ack(self, message: Any) -> None:
-        future = self._acks.get(message.command)
-        if future is not None and not future.done():
-            future.set_result(int(message.result))
-
-    def _on_mission_request(self, message: Any) -> None:
-        upload = self._mission
-        if upload is None or message.mission_type != MISSION_TYPE:
-            return
-        if not 0 <= message.seq < len(upload.items):
-            return
-        item = upload.items[message.seq]
-        self._send(mavlink.MAVLink_mission_item_int_message(
-            self._vehicle_id, VEHICLE_COMPONENT_ID, message.seq, item.frame, item.command,
-            item.current, item.autocontinue, item.param1, item.param2, item.param3, item.param4,
-            item.x, item.y, item.z, MISSION_TYPE))
-        upload.last_sent = message.seq
-        upload.changed.set()
-
-    def _on_mission_ack(self, message: Any) -> None:
-        upload = self._mission
-        if upload is not None and message.mission_type == MISSION_TYPE and upload.result is None:
-            upload.result = int(message.type)
-            upload.changed.set()
-
-    def _on_item_reached(self, message: Any) -> None:
-        self.items_reached.append(int(message.seq))
-        if self.mission_total is not None and message.seq >= self.mission_total - 1:
-            self.mission_done.set()
-
-    def _on_mission_current(self, message: Any) -> None:
-        total = getattr(message, "total", 0)
-        if total:
-            self.mission_total = int(total)
-        past_end = self.mission_total is not None and message.seq >= self.mission_total
-        if past_end or getattr(message, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE:
-            self.mission_done.set()
-
-    def _on_statustext(self, message: Any) -> None:
-        text = message.text
-        if isinstance(text, bytes):
-            text = text.decode("utf-8", "replace")
-        self._on_text(int(message.severity), str(text).rstrip("\x00"))
+    async def synchronise(self, timeout_s: float) -> bool:
+        """Send a TIMESYNC and wait for its answer: everything sent before it has then been
+        handled by the vehicle. Returns False after timeout_s (wall clock) without it."""
+        self._timesync_token += 1
+        token = self._timesync_token
+        self.send_timesync(token)
+        return await self._until(lambda: token in self.timesync_answers, timeout_s)
 
 
-@dataclass
-class _Upload:
-    """One mission upload in progress: the items, the vehicle's final answer once it came,
-    an event set by every answer, and the last item sent."""
-
-    items: tuple[Item, ...]
-    result: int | None = None
-    changed: asyncio.Event = field(default_factory=asyncio.Event)
-    last_sent: int = -1
+def _answered_since(upload: MissionUpload, answers: int) -> bool:
+    return upload.answers != answers
 
 
-def _command_name(command: int) -> str:
+def command_name(command: int) -> str:
+    """MAV_CMD_... for a command id."""
     entry = mavlink.enums["MAV_CMD"].get(command)
     return entry.name if entry is not None else f"MAV_CMD({command})"
 
 
-_HANDLERS: dict[str, Callable[[GcsClient, Any], None]] = {
-    "HEARTBEAT": GcsClient._on_heartbeat,
-    "COMMAND_ACK": GcsClient._on_command_ack,
-    "MISSION_REQUEST_INT": GcsClient._on_mission_request,
-    "MISSION_REQUEST": GcsClient._on_mission_request,
-    "MISSION_ACK": GcsClient._on_mission_ack,
-    "MISSION_ITEM_REACHED": GcsClient._on_item_reached,
-    "MISSION_CURRENT": GcsClient._on_mission_current,
-    "STATUSTEXT": GcsClient._on_statustext,
+_HANDLERS: dict[str, Callable[[GroundStation, Any], None]] = {
+    "HEARTBEAT": GroundStation._on_heartbeat,
+    "COMMAND_ACK": GroundStation._on_command_ack,
+    "TIMESYNC": GroundStation._on_timesync,
+    "MISSION_REQUEST_INT": GroundStation._on_mission_request,
+    "MISSION_REQUEST": GroundStation._on_mission_request,
+    "MISSION_ACK": GroundStation._on_mission_ack,
+    "MISSION_ITEM_REACHED": GroundStation._on_item_reached,
+    "MISSION_CURRENT": GroundStation._on_mission_current,
+    "STATUSTEXT": GroundStation._on_statustext,
 }

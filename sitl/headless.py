@@ -8,12 +8,15 @@ ask of the vehicle, done over MAVLink in a fixed order.
 4. `--arm` (implied by `--mission`): MAV_CMD_COMPONENT_ARM_DISARM, retried once per second of
    vehicle time while the vehicle refuses (the BNO055 needs a few seconds after power-up to
    calibrate), for at most ARM_RETRY_S of vehicle time.
-5. `--mission`: MAV_CMD_MISSION_START (items 0..0: the whole mission), then `follow_mission`
-   until the last item is reached, or the vehicle leaves AUTO (a failsafe), which ends it.
+5. `--mission`: MAV_CMD_MISSION_START (items 0..0: the whole mission), then a `MissionWatch`
+   judges at every tick whether the last item has been reached, or the vehicle has left AUTO
+   (a failsafe), which ends it.
 
 Each command waits for its COMMAND_ACK; a refusal ends the run with the result named. While a
 request is in flight the runner's lockstep holds the plant back (`Gate`), so that in lockstep
-the vehicle sees each request at the same tick from one run to the next.
+the vehicle sees each request at the same tick from one run to the next. The script is written
+against `HeadlessGcs`, so the same coroutine drives the UDP ground station of the pty run and
+the in-process one (`sitl.inprocess`), whose requests are answered before they return.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.core.state import Mode
 from gcs_scripts.mission_files import Item
-from sitl.gcs_client import GcsClient
+from sitl.gcs_client import GroundStation
 
 COMMAND_TIMEOUT_S = 5.0
 """Wall-clock time to wait for a COMMAND_ACK or the next mission-protocol message (s)."""
@@ -38,8 +41,9 @@ ARM_RETRY_S = 30.0
 ARM_RETRY_PERIOD_S = 1.0
 """Vehicle time between two arm requests (s)."""
 LEFT_AUTO_GRACE_S = 2.0
-"""Wall-clock time out of AUTO after which a running mission counts as interrupted (s): two
-of the daemon's 1 Hz HEARTBEATs."""
+"""Vehicle time out of AUTO after which a running mission counts as interrupted (s). The
+vehicle sends a HEARTBEAT at once when its mode changes, so this only covers a HEARTBEAT that
+was sent before MISSION_START took effect."""
 
 
 class ActionRefused(Exception):
@@ -84,6 +88,27 @@ class VehicleClock(Protocol):
         """Resolve once vehicle time reaches t_s (s)."""
 
 
+class HeadlessGcs(Protocol):
+    """What the script needs of a ground station (sitl.gcs_client.GcsClient and
+    sitl.inprocess.InProcessGcs)."""
+
+    async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
+        """Upload; returns the final MAV_MISSION_RESULT. Raises TimeoutError."""
+        ...
+
+    async def command(self, command: int, params: Sequence[float], timeout_s: float) -> int:
+        """COMMAND_LONG; returns the ACK's MAV_RESULT. Raises TimeoutError."""
+        ...
+
+    def send_depth_target(self, depth_m: float) -> None:
+        """A depth set point (no answer)."""
+        ...
+
+    def send_attitude_target(self, roll_deg: float, pitch_deg: float) -> None:
+        """A roll and pitch set point (no answer)."""
+        ...
+
+
 class Gate:
     """Counts requests in flight; the lockstep holds the plant back while any is."""
 
@@ -114,7 +139,7 @@ class Gate:
                 self._open.set()
 
 
-async def fly(gcs: GcsClient, actions: GcsActions, clock: VehicleClock, gate: Gate,
+async def fly(gcs: HeadlessGcs, actions: GcsActions, clock: VehicleClock, gate: Gate,
               say: Callable[[str], None]) -> None:
     """Do what actions asks, in the order of the module docstring.
 
@@ -155,41 +180,52 @@ async def fly(gcs: GcsClient, actions: GcsActions, clock: VehicleClock, gate: Ga
         say(f"mission started at t={clock.t_s:.2f} s")
 
 
-async def follow_mission(gcs: GcsClient, clock: VehicleClock) -> str | None:
-    """Wait for the started mission to end.
+@dataclass(frozen=True, slots=True)
+class MissionEnd:
+    """How a followed mission ended.
 
-    Returns:
-        None when its last item was reached (or MISSION_CURRENT went past it); otherwise why
-        it ended early: the vehicle's HEARTBEATs have shown a mode other than AUTO (a failsafe,
-        or a pilot's mode change: a mission never resumes by itself) for LEFT_AUTO_GRACE_S.
-        The grace is wall-clock time, because HEARTBEATs come at 1 Hz of the daemon's wall
-        clock, and it covers the mode change at the mission's end arriving just before the
-        last MISSION_ITEM_REACHED.
+    Attributes:
+        interrupted: None when its last item was reached (or MISSION_CURRENT went past it);
+            otherwise why it ended early.
     """
-    loop = asyncio.get_running_loop()
-    out_since: float | None = None
-    out_at_s = clock.t_s
-    while not gcs.mission_done.is_set():
+
+    interrupted: str | None
+
+
+class MissionWatch:
+    """Follows a started mission, judged once per tick on vehicle time from what the ground
+    station has received by then (so that in lockstep it ends at the same tick in every run).
+
+    The mission is over when its last item was reached (or MISSION_CURRENT went past it), and
+    interrupted when the vehicle's HEARTBEATs have shown a mode other than AUTO (a failsafe,
+    or a pilot's mode change: a mission never resumes by itself) for LEFT_AUTO_GRACE_S.
+
+    Args:
+        gcs: the ground station that started the mission.
+    """
+
+    def __init__(self, gcs: GroundStation) -> None:
+        self._gcs = gcs
+        self._out_since_s: float | None = None
+
+    def check(self, t_s: float) -> MissionEnd | None:
+        """The mission's end at vehicle time t_s (s), or None while it runs."""
+        gcs = self._gcs
+        if gcs.mission_complete:
+            return MissionEnd(None)
         heartbeat = gcs.heartbeat
         if heartbeat is not None and heartbeat.custom_mode == Mode.AUTO:
-            out_since = None
-        elif out_since is None:
-            out_since, out_at_s = loop.time(), clock.t_s
-        elif loop.time() - out_since >= LEFT_AUTO_GRACE_S:
-            mode = "no mode" if heartbeat is None else next(
-                (m.name for m in Mode if m == heartbeat.custom_mode),
-                f"mode {heartbeat.custom_mode}")
-            reached = len(set(gcs.items_reached))
-            return (f"mission interrupted at t={out_at_s:.2f} s after {reached} items: the "
-                    f"vehicle is in {mode}, not AUTO (its STATUSTEXT says why)")
-        gcs.heartbeat_received.clear()
-        waits = [asyncio.ensure_future(gcs.mission_done.wait()),
-                 asyncio.ensure_future(gcs.heartbeat_received.wait())]
-        timeout = None if out_since is None else out_since + LEFT_AUTO_GRACE_S - loop.time()
-        await asyncio.wait(waits, timeout=timeout, return_when=asyncio.FIRST_COMPLETED)
-        for wait in waits:
-            wait.cancel()
-    return None
+            self._out_since_s = None
+            return None
+        if self._out_since_s is None:
+            self._out_since_s = t_s
+        if t_s - self._out_since_s < LEFT_AUTO_GRACE_S - 1e-9:
+            return None
+        mode = "no mode" if heartbeat is None else next(
+            (m.name for m in Mode if m == heartbeat.custom_mode), f"mode {heartbeat.custom_mode}")
+        reached = len(set(gcs.items_reached))
+        return MissionEnd(f"mission interrupted at t={self._out_since_s:.2f} s after {reached} "
+                          f"items: the vehicle is in {mode}, not AUTO (its STATUSTEXT says why)")
 
 
 async def _answer(request: Awaitable[int]) -> int:
@@ -200,7 +236,7 @@ async def _answer(request: Awaitable[int]) -> int:
         raise ActionRefused(str(exc)) from None
 
 
-async def _command(gcs: GcsClient, gate: Gate, command: int, params: Sequence[float],
+async def _command(gcs: HeadlessGcs, gate: Gate, command: int, params: Sequence[float],
                    what: str) -> None:
     with gate.held():
         result = await _answer(gcs.command(command, params, COMMAND_TIMEOUT_S))
@@ -208,7 +244,7 @@ async def _command(gcs: GcsClient, gate: Gate, command: int, params: Sequence[fl
         raise ActionRefused(f"{what} refused: {_enum_name('MAV_RESULT', result)}")
 
 
-async def _arm(gcs: GcsClient, clock: VehicleClock, gate: Gate) -> None:
+async def _arm(gcs: HeadlessGcs, clock: VehicleClock, gate: Gate) -> None:
     give_up_s = clock.t_s + ARM_RETRY_S
     while True:
         with gate.held():

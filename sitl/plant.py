@@ -14,7 +14,9 @@ The physics (docs/sitl-plant.md has the numbers for the default vehicle):
     * a tank floor (a spring-damper under the corners of the parts) at `floor_depth_m`.
 
 The plant may differ from the model the controller uses: `Perturbation` scales the mass, the
-displaced volumes, the drag and the added mass by percentages.
+displaced volumes, the drag, the added mass, the pistons' speed and the sensors' noise by
+percentages, and moves the centres of mass and buoyancy and each piston's zero by millimetres
+(sitl.perturb names them for `--perturb` and the campaigns).
 """
 
 from __future__ import annotations
@@ -45,20 +47,75 @@ STIFFNESS_STROKE_MM = 50.0
 
 @dataclass(frozen=True, slots=True)
 class Perturbation:
-    """How the plant differs from the vehicle model, each in percent (0 = the same).
+    """How the plant differs from the vehicle model (0 = the same).
 
     Attributes:
-        mass_pct: every part's and piston's mass.
+        mass_pct: every part's and piston's mass (%).
         volume_pct: every displaced volume (parts scaled in all three dimensions, the piston
-            bores in diameter, so centres and strokes stay).
-        drag_pct: every damping and drag coefficient, the plate's included.
-        added_mass_pct: every added-mass term.
+            bores in diameter, so centres and strokes stay) (%).
+        drag_pct: every damping and drag coefficient, the plate's included (%).
+        added_mass_pct: every added-mass term (%).
+        com_x_mm, com_y_mm, com_z_mm: the centre of mass moved, body FRD (mm): gravity acts
+            there and the rigid body's inertia is about it.
+        cob_x_mm, cob_y_mm, cob_z_mm: the centre of buoyancy moved, body FRD (mm): the buoyant
+            force (whatever part of the vehicle is under water) acts that far from where the
+            shapes put it.
+        piston_rate_pct: the actuators' speed, loaded and unloaded (%).
+        offset_fl_mm, offset_bl_mm, offset_br_mm, offset_fr_mm: each piston's zero: the rod
+            displaces water as if it were this much further out than its potentiometer (and
+            the RC board, and the MCU's report) says (mm).
+        sensor_noise_pct: the standard deviation of every sensor's white noise (%).
     """
 
     mass_pct: float = 0.0
     volume_pct: float = 0.0
     drag_pct: float = 0.0
     added_mass_pct: float = 0.0
+    com_x_mm: float = 0.0
+    com_y_mm: float = 0.0
+    com_z_mm: float = 0.0
+    cob_x_mm: float = 0.0
+    cob_y_mm: float = 0.0
+    cob_z_mm: float = 0.0
+    piston_rate_pct: float = 0.0
+    offset_fl_mm: float = 0.0
+    offset_bl_mm: float = 0.0
+    offset_br_mm: float = 0.0
+    offset_fr_mm: float = 0.0
+    sensor_noise_pct: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value):
+                raise ValueError(f"perturbation {f.name} must be finite, got {value}")
+            if f.name.endswith("_pct") and value <= -100.0:
+                raise ValueError(f"perturbation {f.name} must be above -100 %, got {value}")
+
+    @property
+    def com_offset_m(self) -> tuple[float, float, float]:
+        """The centre of mass's move (m)."""
+        return (self.com_x_mm / 1e3, self.com_y_mm / 1e3, self.com_z_mm / 1e3)
+
+    @property
+    def cob_offset_m(self) -> tuple[float, float, float]:
+        """The centre of buoyancy's move (m)."""
+        return (self.cob_x_mm / 1e3, self.cob_y_mm / 1e3, self.cob_z_mm / 1e3)
+
+    @property
+    def piston_offsets_mm(self) -> Four:
+        """Each piston's zero offset (mm), FL BL BR FR."""
+        return (self.offset_fl_mm, self.offset_bl_mm, self.offset_br_mm, self.offset_fr_mm)
+
+    @property
+    def any(self) -> bool:
+        """True when the plant differs from the model at all."""
+        return any(getattr(self, f.name) != 0.0 for f in dataclasses.fields(self))
+
+    def describe(self) -> str:
+        """The non-zero terms, as `name=value` (the field names)."""
+        return ", ".join(f"{f.name}={getattr(self, f.name):g}" for f in dataclasses.fields(self)
+                         if getattr(self, f.name) != 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,7 +197,10 @@ class Plant:
         rho = config.water_density_kg_m3
         self.rho_kg_m3 = rho
         pert = config.perturbation
-        self.restoring = Restoring(self.model, rho)
+        self.restoring = Restoring(self.model, rho, com_offset_m=pert.com_offset_m,
+                                   cob_offset_m=pert.cob_offset_m)
+        self._offsets_mm = pert.piston_offsets_mm
+        self._offset = any(o != 0.0 for o in self._offsets_mm)
         self.coefficients: HydroCoefficients = hydro_coefficients(
             self.model,
             rho,
@@ -149,7 +209,7 @@ class Plant:
         )
         self.rigid_mass = rigid_body_mass_matrix(
             total_mass_kg(self.model),
-            centre_of_mass_m(self.model),
+            centre_of_mass_m(self.model) + np.asarray(pert.com_offset_m),
             inertia_about_com_kg_m2(self.model),
         )
         self.rigid_mass.setflags(write=False)
@@ -202,7 +262,7 @@ class Plant:
         strokes = _four(pistons_mm, "pistons_mm")
         roll, pitch, yaw = (math.radians(a) for a in _three(attitude_deg, "attitude_deg"))
         if start_depth_m is None:
-            depth, roll, pitch = self._floating(strokes, roll, pitch)
+            depth, roll, pitch = self._floating(self._displacing(strokes), roll, pitch)
         elif not math.isfinite(start_depth_m):
             raise ValueError(f"start depth must be finite, got {start_depth_m}")
         else:
@@ -250,12 +310,14 @@ class Plant:
             step_piston(p2, s2, actuator, targets[2], hold, load2, dt_s),
             step_piston(p3, s3, actuator, targets[3], hold, load3, dt_s),
         )
-        strokes = (
+        strokes: Four = (
             0.5 * (old[0] + new_pistons[0].position_mm),
             0.5 * (old[1] + new_pistons[1].position_mm),
             0.5 * (old[2] + new_pistons[2].position_mm),
             0.5 * (old[3] + new_pistons[3].position_mm),
         )
+        if self._offset:
+            strokes = self._displacing(strokes)
         x = self._body.step((*eta0, *state.nu), strokes, dt_s, self.config.substeps)
         roll, yaw = x[3], x[5]
         if not -math.pi <= roll < math.pi:
@@ -280,12 +342,20 @@ class Plant:
             [X, Y, Z, K, M, N] on the vehicle, body frame (N, N m), shape (6,).
         """
         _, _, depth, roll, pitch, _ = state.eta
-        return restoring_wrench(
-            self.model, state.piston_positions_mm, self.rho_kg_m3, roll, pitch, depth
-        )
+        w = self.restoring.near_surface(self._displacing(state.piston_positions_mm), roll,
+                                        pitch, depth)
+        return np.asarray(w)
+
+    def _displacing(self, strokes_mm: Sequence[float]) -> Four:
+        """Where the rods displace water (mm): the strokes plus each piston's zero offset."""
+        o = self._offsets_mm
+        return (strokes_mm[0] + o[0], strokes_mm[1] + o[1], strokes_mm[2] + o[2],
+                strokes_mm[3] + o[3])
 
     def _loads(self, depth: float, roll: float, pitch: float, strokes: Sequence[float]) -> Four:
         """Water load on each piston (N): gauge pressure at its centre times its area."""
+        if self._offset:
+            strokes = self._displacing(strokes)
         cp = math.cos(pitch)
         dx, dy, dz = -math.sin(pitch), cp * math.sin(roll), cp * math.cos(roll)
         loads = [0.0, 0.0, 0.0, 0.0]
@@ -308,7 +378,7 @@ class Plant:
     def _float_depth(self, strokes: Four, roll: float, pitch: float, top: float) -> float:
         """The shallowest depth at which the vertical force vanishes (bisection, m)."""
         def heave(depth: float) -> float:
-            w = restoring_wrench(self.model, strokes, self.rho_kg_m3, roll, pitch, depth)
+            w = self.restoring.near_surface(strokes, roll, pitch, depth)
             d = (-math.sin(pitch), math.cos(pitch) * math.sin(roll),
                  math.cos(pitch) * math.cos(roll))
             return float(np.dot(w[0:3], d))
@@ -330,7 +400,7 @@ class Plant:
     ) -> tuple[float, float]:
         """Newton steps on roll and pitch for zero restoring roll and pitch moments."""
         def moments(r: float, p: float) -> FloatArray:
-            w = restoring_wrench(self.model, strokes, self.rho_kg_m3, r, p, depth)
+            w = self.restoring.near_surface(strokes, r, p, depth)
             return np.asarray(w[3:5])
 
         step = 1e-5
@@ -349,21 +419,22 @@ class Plant:
 
 
 def perturbed_model(model: VehicleModel, perturbation: Perturbation) -> VehicleModel:
-    """The model with its masses and displaced volumes scaled by the perturbation.
+    """The model with its masses, displaced volumes and actuator speed scaled by the
+    perturbation.
 
     Args:
         model: the vehicle.
-        perturbation: percentages; mass and volume are used here.
+        perturbation: mass, volume and piston rate are used here.
 
     Returns:
-        A new model (the same object when both are zero).
-
-    Raises:
-        ValueError: a percentage of -100 or less.
+        A new model (the same object when all three are zero).
     """
-    for name in ("mass_pct", "volume_pct", "drag_pct", "added_mass_pct"):
-        if getattr(perturbation, name) <= -100.0:
-            raise ValueError(f"perturbation {name} must be above -100 %")
+    if perturbation.piston_rate_pct != 0.0:
+        rate = 1.0 + perturbation.piston_rate_pct / 100.0
+        actuator = model.actuator
+        model = dataclasses.replace(model, actuator=dataclasses.replace(
+            actuator, speed_no_load_mm_s=actuator.speed_no_load_mm_s * rate,
+            speed_at_load_mm_s=actuator.speed_at_load_mm_s * rate))
     if perturbation.mass_pct == 0.0 and perturbation.volume_pct == 0.0:
         return model
     mass = 1.0 + perturbation.mass_pct / 100.0

@@ -124,9 +124,14 @@ class PtyLink:
         self.bytes_dropped += len(data) - written
 
     def close(self) -> None:
-        """Stop reading and close the master (the slave's readers then see end of file)."""
+        """Stop reading and close the master (the slave's readers then see end of file).
+        Closing again does nothing (the descriptor's number may belong to another file by
+        then)."""
+        if self._fd < 0:
+            return
         if self._loop is not None:
             self._loop.remove_reader(self._fd)
             self._loop = None
         with contextlib.suppress(OSError):
             os.close(self._fd)
+        self._fd = -1

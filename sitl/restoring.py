@@ -14,6 +14,11 @@ and at 90 degrees of roll) at strokes 0, 50 and 100 mm of each piston and keeps 
 coefficients; the plant then evaluates the submerged wrench with a dozen multiplications per
 call instead of a numpy call. tests/sim/test_restoring.py checks the two against each other at
 random strokes and attitudes.
+
+A plant perturbation may move the centre of mass by c and the centre of buoyancy by b (body
+axes, m) from where the parts put them: gravity W = M g then acts at CoM + c and the buoyant
+force B (the submerged part's) at CoB + b, which adds (W c - B b) x d to the moment about the
+origin. Submerged, B = W - F_z, so m gains g M c - (M g - F_z) b.
 """
 
 from __future__ import annotations
@@ -23,7 +28,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from autopilot.model.hydrostatics import restoring_wrench
+from autopilot.model.hydrostatics import GRAVITY_M_S2, restoring_wrench
+from autopilot.model.mass import total_mass_kg
 from autopilot.model.vehicle import VehicleModel
 
 Wrench = tuple[float, float, float, float, float, float]
@@ -36,15 +42,23 @@ _SAMPLE_MM = 50.0
 class Restoring:
     """The model's restoring wrench for one vehicle in water of one density."""
 
-    def __init__(self, model: VehicleModel, rho_kg_m3: float) -> None:
+    def __init__(self, model: VehicleModel, rho_kg_m3: float, *,
+                 com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 cob_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         """Sample the model's submerged wrench to get its stroke polynomials.
 
         Args:
             model: the vehicle (the plant's, perturbed or not).
             rho_kg_m3: water density (kg/m^3).
+            com_offset_m: the centre of mass moved by this (body FRD, m).
+            cob_offset_m: the centre of buoyancy moved by this (body FRD, m).
         """
         self._model = model
         self._rho = rho_kg_m3
+        self._weight_n = total_mass_kg(model) * GRAVITY_M_S2
+        self._com = com_offset_m
+        self._cob = cob_offset_m
+        self._moved = any(v != 0.0 for v in (*com_offset_m, *cob_offset_m))
         base = np.array(self._read([0.0, 0.0, 0.0, 0.0]))
         linear = []
         quadratic = []
@@ -82,6 +96,11 @@ class Restoring:
             mx += (b[1] + c[1] * s) * s
             my += (b[2] + c[2] * s) * s
             mz += (b[3] + c[3] * s) * s
+        if self._moved:
+            weight, buoyancy = self._weight_n, self._weight_n - fz
+            mx += weight * self._com[0] - buoyancy * self._cob[0]
+            my += weight * self._com[1] - buoyancy * self._cob[1]
+            mz += weight * self._com[2] - buoyancy * self._cob[2]
         self._last_strokes = key
         self._last = (fz, mx, my, mz)
         return self._last
@@ -98,7 +117,18 @@ class Restoring:
             depth_m: depth of the body origin (m).
         """
         w = restoring_wrench(self._model, stroke_mm, self._rho, roll_rad, pitch_rad, depth_m)
-        return (float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]), float(w[5]))
+        wrench = (float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]), float(w[5]))
+        if not self._moved:
+            return wrench
+        cp = math.cos(pitch_rad)
+        down = (-math.sin(pitch_rad), cp * math.sin(roll_rad), cp * math.cos(roll_rad))
+        weight = self._weight_n
+        buoyancy = weight - (wrench[0] * down[0] + wrench[1] * down[1] + wrench[2] * down[2])
+        arm = tuple(weight * c - buoyancy * b for c, b in zip(self._com, self._cob, strict=True))
+        return (wrench[0], wrench[1], wrench[2],
+                wrench[3] + arm[1] * down[2] - arm[2] * down[1],
+                wrench[4] + arm[2] * down[0] - arm[0] * down[2],
+                wrench[5] + arm[0] * down[1] - arm[1] * down[0])
 
     def _read(self, stroke_mm: Sequence[float]) -> Submerged:
         level = restoring_wrench(self._model, stroke_mm, self._rho, 0.0, 0.0)

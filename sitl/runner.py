@@ -16,10 +16,14 @@ Pacing:
   daemon from hanging the run: after LOCKSTEP_GUARD_S without the command the tick proceeds
   without it (counted, and reported at the end), and the MCU's own 500 ms watchdog, on vehicle
   time, surfaces the vehicle after 25 such ticks, as the firmware would.
-  The headless ground station's requests (sitl.headless) are sent between ticks: the next
-  frame is held back until they are answered (at most GATE_TICK_S of wall time, so that the
-  daemon's wall-clock link watchdog stays quiet), so each request lands between the same two
-  frames in every run.
+  The headless ground station's requests (sitl.headless) are sent between ticks, at the
+  vehicle time of the frame just answered: the next frame is held back until they are
+  answered (at most GATE_LIMIT_S of wall time, below the daemon's wall-clock link watchdog),
+  so each request lands between the same two frames in every run. Its HEARTBEAT, once a
+  second of vehicle time, is followed by a TIMESYNC whose answer holds the frame back the same
+  way. Before each tick the ground station reads everything the daemon sent while it answered
+  the frame (the daemon reports a mode change or a mission item reached at once, before the
+  command), so a mission's end is seen at the same tick in every run.
 
 Start-up. The daemon is started (or, with `--no-autopilot`, awaited) and the runner waits until
 it has opened the pty and, when a ground-station role is wanted, until its HEARTBEAT has been
@@ -30,8 +34,11 @@ frame is repeated every FIRST_FRAME_REPEAT_S until the first command arrives.
 Stopping: at `--duration` (vehicle time), at the end of a `--mission`, on SIGINT or SIGTERM, when
 the daemon exits by itself (cleanly with status 0, otherwise a failure), or when a ground-station
 request is refused. The record (truth file, figures) ends there; the daemon is sent SIGTERM and
-awaited while the MCU goes on ticking, since it answers a last frame with HOLD; files are
-closed; the exit status is 0 unless something failed.
+awaited. In real time the MCU goes on ticking meanwhile, since the daemon answers a last frame
+with HOLD. In lockstep the run ends with the last frame answered: the pty is closed before the
+SIGTERM (the daemon, whose serial link is then down, sends no HOLD), so that the daemon's
+tick log ends at the same tick as the truth file in every run. Files are closed; the exit
+status is 0 unless something failed.
 """
 
 from __future__ import annotations
@@ -54,10 +61,10 @@ import numpy as np
 from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
 from sitl.faults import FaultyLine, LinkFaults
-from sitl.gcs_client import GcsClient
-from sitl.headless import ActionRefused, Gate, GcsActions, fly, follow_mission
+from sitl.gcs_client import GcsClient, GroundStation
+from sitl.headless import ActionRefused, Gate, GcsActions, MissionWatch, fly
 from sitl.mcu_emulator import McuEmulator
-from sitl.plant import PlantConfig
+from sitl.plant import Perturbation, PlantConfig
 from sitl.pty_link import PtyLink
 from sitl.simulated_mcu import SimulatedMcu
 from sitl.simulation import Four, Simulation
@@ -66,8 +73,9 @@ from sitl.truth import TruthWriter
 TICK_S = SimulatedMcu.TICK_S
 LOCKSTEP_GUARD_S = 0.5
 """Lockstep: wall-clock time to wait for a command before the tick proceeds without it (s)."""
-GATE_TICK_S = 0.05
-"""Lockstep: longest wall-clock hold of a frame for a ground-station request in flight (s)."""
+GATE_LIMIT_S = 1.0
+"""Lockstep: longest wall-clock hold of a frame for a ground-station request in flight (s);
+below SITL_MCU_TIMEOUT_S, so that the daemon's wall-clock link watchdog stays quiet."""
 STARTUP_TIMEOUT_S = 30.0
 SITL_MCU_TIMEOUT_S = 2.0
 """The daemon's wall-clock MCU-link timeout under SITL (the vehicle's default is 0.3 s): on a
@@ -83,7 +91,7 @@ GCS_HEARTBEAT_EVERY_TICKS = 50
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"
 DEFAULT_DATA_DIR = Path("sitl-data")
 DEFAULT_LOG_DIR = Path("logs")
-_FAULT_STREAM = 0x4C494E4B  # the fault generator's stream id beside --seed ("LINK")
+FAULT_STREAM = 0x4C494E4B  # the fault generator's stream id beside --seed ("LINK")
 _PR_SET_PDEATHSIG = 1  # prctl(2) option
 
 
@@ -126,6 +134,7 @@ class RunnerConfig:
         system_id: the vehicle's MAVLink system id.
         actions: what the headless ground station does.
         lockstep_guard_s: lockstep's wall-clock guard (s; not on the command line).
+        perturbation: how the plant differs from the vehicle model (`--perturb`).
     """
 
     speedup: float | None = 1.0
@@ -144,6 +153,7 @@ class RunnerConfig:
     system_id: int = 1
     actions: GcsActions = GcsActions()
     lockstep_guard_s: float = LOCKSTEP_GUARD_S
+    perturbation: Perturbation = Perturbation()
 
     def __post_init__(self) -> None:
         if self.speedup is not None and not (math.isfinite(self.speedup) and self.speedup > 0):
@@ -227,11 +237,17 @@ class _Clock:
     def ticked(self) -> None:
         """Resolve the waits that vehicle time has reached."""
         now = self._sim.t_s
-        due = [(t, f) for t, f in self._waiters if t <= now + 1e-9]
-        self._waiters = [(t, f) for t, f in self._waiters if t > now + 1e-9]
+        due = [(t, f) for t, f in self._waiters if reached(t, now)]
+        self._waiters = [(t, f) for t, f in self._waiters if not reached(t, now)]
         for _, future in due:
             if not future.done():
                 future.set_result(None)
+
+
+def reached(t_s: float, now_s: float) -> bool:
+    """Whether a wait until t_s is over at vehicle time now_s (both s; ticks are 20 ms, so
+    a rounding error of a sum of ticks does not hold a wait back by one)."""
+    return t_s <= now_s + 1e-9
 
 
 class Runner:
@@ -246,11 +262,13 @@ class Runner:
         self._failure: str | None = None
         self._from_daemon = asyncio.Event()
         self._gate = Gate()
+        self._watch: MissionWatch | None = None
         self._overruns = 0
         self._guard_expiries = 0
-        self._gate_ticks = 0
+        self._gate_expiries = 0
         self._longest_gap_s = 0.0
         self._longest_gap_tick = 0
+        self._ticking_s: tuple[float, float] | None = None
         self._last_text = ""
         self._pty: PtyLink | None = None
         self._gcs: GcsClient | None = None
@@ -266,10 +284,11 @@ class Runner:
         """
         config = self._config
         model = load_vehicle(config.vehicle_file)
-        mcu = SimulatedMcu(model, PlantConfig(water_density_kg_m3=config.water_density_kg_m3),
+        mcu = SimulatedMcu(model, PlantConfig(water_density_kg_m3=config.water_density_kg_m3,
+                                              perturbation=config.perturbation),
                            seed=config.seed, start_depth_m=config.start_depth_m)
         line = FaultyLine(config.faults, np.random.Generator(
-            np.random.PCG64([config.seed, _FAULT_STREAM])))
+            np.random.PCG64([config.seed, FAULT_STREAM])))
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self._stop, StopReason.INTERRUPTED, None)
@@ -317,8 +336,11 @@ class Runner:
                 work.append(tasks.create_task(self._watch_daemon(self._process)))
             await self._stopped.wait()
             sim.stop_recording()
+            lockstep_end = config.speedup is None and self._pty is not None
             if self._process is not None:
-                await self._stop_daemon(self._process)
+                await self._stop_daemon(self._process, close_pty=lockstep_end)
+            elif lockstep_end and self._pty is not None:
+                self._pty.close()
             for task in work:
                 task.cancel()
 
@@ -397,11 +419,21 @@ class Runner:
     # ------------------------------------------------------------------ ticks
 
     async def _ticks(self, sim: Simulation, clock: _Clock) -> None:
+        loop = asyncio.get_running_loop()
+        started_s = loop.time()
+        try:
+            await self._tick_loop(sim, clock)
+        finally:
+            self._ticking_s = (started_s, loop.time())
+
+    async def _tick_loop(self, sim: Simulation, clock: _Clock) -> None:
         config = self._config
         loop = asyncio.get_running_loop()
         last_tick = config.duration_ticks
+        lockstep = config.speedup is None
         period_s = None if config.speedup is None else TICK_S / config.speedup
         deadline = last_sent_at = loop.time()
+        gcs = self._gcs
         while True:
             if period_s is None:
                 await self._lockstep_wait(sim)
@@ -410,21 +442,26 @@ class Runner:
                 await asyncio.sleep(deadline - loop.time())
                 if loop.time() - deadline > period_s:
                     self._overruns += 1
+            if gcs is not None:
+                gcs.drain()  # what the daemon said while it answered this tick's frame
+                self._watch_mission(sim)
             if sim.tick == last_tick:  # its frame answered (lockstep) or its 20 ms over
                 self._stop(StopReason.DURATION, None)
-                if self._process is None:
-                    return
-            if self._stopped.is_set():
-                sim.stop_recording()  # the MCU goes on ticking while the daemon stops
-            sim.advance()
+            if self._ended(sim):
+                return
             clock.ticked()
-            if self._gcs is not None and sim.tick % GCS_HEARTBEAT_EVERY_TICKS == 0:
-                self._gcs.send_heartbeat()
+            if gcs is not None and lockstep:
+                await self._hold_for_ground_station()
+            if gcs is not None and (sim.tick + 1) % GCS_HEARTBEAT_EVERY_TICKS == 0:
+                gcs.send_heartbeat()
+                if lockstep and not await gcs.synchronise(GATE_LIMIT_S):
+                    self._gate_expiries += 1
+            if self._ended(sim):  # a request was refused meanwhile
+                return
+            sim.advance()
             if self._pty is not None:
-                if period_s is None:
-                    if self._gcs is not None:
-                        await self._hold_for_ground_station()
-                elif self._pty.peer_closed.is_set() and self._pty.peer_present():
+                if period_s is not None and self._pty.peer_closed.is_set() \
+                        and self._pty.peer_present():
                     self._say(f"sitl: {self._pty.path} opened again")
                     self._read_serial(sim)
                 self._pty.write(sim.transmit())
@@ -432,6 +469,27 @@ class Runner:
                 if sent_at - last_sent_at > self._longest_gap_s:
                     self._longest_gap_s, self._longest_gap_tick = sent_at - last_sent_at, sim.tick
                 last_sent_at = sent_at
+
+    def _ended(self, sim: Simulation) -> bool:
+        """Once stopped, the record ends at this tick; True when the ticks end too (lockstep,
+        or no daemon to answer a last frame with HOLD)."""
+        if not self._stopped.is_set():
+            return False
+        sim.stop_recording()
+        return self._config.speedup is None or self._process is None
+
+    def _watch_mission(self, sim: Simulation) -> None:
+        """End the run when the followed mission has ended (judged at this tick)."""
+        if self._watch is None:
+            return
+        end = self._watch.check(sim.t_s)
+        if end is None:
+            return
+        self._watch = None
+        if end.interrupted is None:
+            self._stop(StopReason.MISSION_END, None)
+        else:
+            self._stop(StopReason.FAILED, end.interrupted)
 
     async def _lockstep_wait(self, sim: Simulation) -> None:
         """Wait for the command answering this tick's frame (with the guard)."""
@@ -449,17 +507,17 @@ class Runner:
             self._guard_expiries += 1
 
     async def _hold_for_ground_station(self) -> None:
-        """Lockstep, before a tick's frame goes out: let the ground station send what is due
-        at this tick, and hold the frame back (at most GATE_TICK_S) until its requests are
+        """Lockstep, before the next frame goes out: let the ground station send what is due
+        at this tick, and hold the frame back (at most GATE_LIMIT_S) until its requests are
         answered. The daemon, which has answered the previous frame, then handles each request
-        alone, so it takes effect from this tick's frame in every run."""
+        alone, so it takes effect from the next frame in every run."""
         await asyncio.sleep(0)
         try:
-            async with asyncio.timeout(GATE_TICK_S):
+            async with asyncio.timeout(GATE_LIMIT_S):
                 while self._gate.closed:  # re-checked: one answer may lead to the next request
                     await self._gate.wait_open()
         except TimeoutError:
-            self._gate_ticks += 1
+            self._gate_expiries += 1
 
     # ------------------------------------------------------------------ ground station
 
@@ -471,11 +529,7 @@ class Runner:
             self._stop(StopReason.FAILED, str(exc))
             return
         if actions.mission is not None:
-            interrupted = await follow_mission(gcs, clock)
-            if interrupted is None:
-                self._stop(StopReason.MISSION_END, None)
-            else:
-                self._stop(StopReason.FAILED, interrupted)
+            self._watch = MissionWatch(gcs)
 
     def _vehicle_text(self, severity: int, text: str) -> None:
         if text != self._last_text:
@@ -492,12 +546,15 @@ class Runner:
             self._stop(StopReason.FAILED, f"the autopilot daemon exited by itself with status "
                                           f"{status}")
 
-    async def _stop_daemon(self, process: asyncio.subprocess.Process) -> None:
-        """SIGTERM, then wait for the exit while the ticks go on (the daemon answers a last
-        frame with HOLD before it exits); kill it after STOP_TIMEOUT_S."""
+    async def _stop_daemon(self, process: asyncio.subprocess.Process, close_pty: bool) -> None:
+        """SIGTERM, then wait for the exit while the ticks go on in real time (the daemon
+        answers a last frame with HOLD before it exits), or with the pty closed (`close_pty`,
+        lockstep: no frame follows the last one answered); kill it after STOP_TIMEOUT_S."""
         if process.returncode is not None:
             return
         process.send_signal(signal.SIGTERM)
+        if close_pty and self._pty is not None:
+            self._pty.close()
         try:
             status = await asyncio.wait_for(process.wait(), STOP_TIMEOUT_S)
         except TimeoutError:
@@ -561,41 +618,58 @@ class Runner:
 
     def _report(self, sim: Simulation) -> None:
         config = self._config
-        figures = sim.figures()
-        reason = self._reason.value if self._reason is not None else "stopped"
-        depth = (f"max depth {figures.max_depth_m:.3f} m ("
-                 f"{figures.max_depth_m - figures.start_depth_m:.3f} m below the start, "
-                 f"the autopilot's zero)")
-        self._say(f"sitl: {reason} at t={figures.t_s:.2f} s ({figures.ticks} ticks); {depth}, "
-                  f"piston travel {figures.piston_travel_mm:.1f} mm")
-        if config.actions.mission is not None and self._gcs is not None:
-            total = len(config.actions.mission)
-            completed = len(set(self._gcs.items_reached))
-            self._say(f"mission: {completed} of {total} items completed in {figures.t_s:.2f} s, "
-                      f"{depth}, piston travel {figures.piston_travel_mm:.1f} mm")
-        heartbeat = None if self._gcs is None else self._gcs.heartbeat
-        if heartbeat is not None:
-            mode = next((m.name for m in Mode if m == heartbeat.custom_mode),
-                        f"mode {heartbeat.custom_mode}")
-            armed = "armed" if heartbeat.armed else "disarmed"
-            self._say(f"vehicle: last heartbeat {mode}, {armed}")
-        if self._pty is not None:
-            counts = sim.line.counts
-            stats = sim.emulator.stats
-            self._say(f"link: {stats.frames_sent} frames sent, {counts.dropped} dropped, "
-                      f"{counts.garbage_bytes} garbage bytes injected, "
-                      f"{self._pty.bytes_dropped} bytes not taken by the pty; MCU accepted "
-                      f"{stats.frames_received} commands, refused {stats.frames_rejected}, "
-                      f"{stats.garbage_bytes} garbage bytes, watchdog trips {stats.timeouts}")
+        reason = self._reason or StopReason.INTERRUPTED
+        dropped = None if self._pty is None else self._pty.bytes_dropped
+        for text in report_lines(config, sim, reason, self._gcs, dropped):
+            self._say(text)
+        if config.speedup is None and self._ticking_s is not None:
+            wall_s = self._ticking_s[1] - self._ticking_s[0]
+            ticks = sim.figures().ticks
+            self._say(f"lockstep: {ticks} ticks in {wall_s:.2f} s wall, "
+                      f"{ticks * TICK_S / max(wall_s, 1e-9):.1f} x real time")
         if config.speedup is None and self._pty is not None:
             self._say(f"lockstep: guard expired {self._guard_expiries} times, "
-                      f"{self._gate_ticks} ticks paced by ground-station requests, longest "
-                      f"wall-clock gap between frames {self._longest_gap_s * 1e3:.0f} ms "
-                      f"(before tick {self._longest_gap_tick})")
+                      f"{self._gate_expiries} ground-station exchanges held a frame longer "
+                      f"than {GATE_LIMIT_S:g} s, longest wall-clock gap between frames "
+                      f"{self._longest_gap_s * 1e3:.0f} ms (before tick {self._longest_gap_tick})")
         elif config.speedup is not None:
             self._say(f"real time x{config.speedup:g}: {self._overruns} overruns")
         if self._failure is not None:
             self._say(f"sitl: FAILED: {self._failure}")
+
+
+def report_lines(config: RunnerConfig, sim: Simulation, reason: StopReason,
+                 gcs: GroundStation | None, pty_bytes_dropped: int | None = None) -> list[str]:
+    """The end-of-run summary of both runners (pty and in-process): the stop and the truth's
+    figures, the mission, the vehicle's last HEARTBEAT, the link's counters (with the bytes the
+    pty did not take, when there is one)."""
+    figures = sim.figures()
+    depth = (f"max depth {figures.max_depth_m:.3f} m ("
+             f"{figures.max_depth_m - figures.start_depth_m:.3f} m below the start, "
+             f"the autopilot's zero)")
+    lines = [f"sitl: {reason.value} at t={figures.t_s:.2f} s ({figures.ticks} ticks); {depth}, "
+             f"piston travel {figures.piston_travel_mm:.1f} mm"]
+    if config.actions.mission is not None and gcs is not None:
+        total = len(config.actions.mission)
+        completed = len(set(gcs.items_reached))
+        lines.append(f"mission: {completed} of {total} items completed in {figures.t_s:.2f} s, "
+                     f"{depth}, piston travel {figures.piston_travel_mm:.1f} mm")
+    heartbeat = None if gcs is None else gcs.heartbeat
+    if heartbeat is not None:
+        mode = next((m.name for m in Mode if m == heartbeat.custom_mode),
+                    f"mode {heartbeat.custom_mode}")
+        armed = "armed" if heartbeat.armed else "disarmed"
+        lines.append(f"vehicle: last heartbeat {mode}, {armed}")
+    if config.daemon is not DaemonChoice.OPEN_LOOP:
+        counts = sim.line.counts
+        stats = sim.emulator.stats
+        pty = "" if pty_bytes_dropped is None else (
+            f", {pty_bytes_dropped} bytes not taken by the pty")
+        lines.append(f"link: {stats.frames_sent} frames sent, {counts.dropped} dropped, "
+                     f"{counts.garbage_bytes} garbage bytes injected{pty}; MCU accepted "
+                     f"{stats.frames_received} commands, refused {stats.frames_rejected}, "
+                     f"{stats.garbage_bytes} garbage bytes, watchdog trips {stats.timeouts}")
+    return lines
 
 
 async def run(config: RunnerConfig, say: Callable[[str], None]) -> int:

@@ -175,6 +175,7 @@ class SensorSuite:
         *,
         rho_kg_m3: float,
         atmosphere_pa: float,
+        noise_scale: float = 1.0,
     ) -> None:
         """Set up the sensors.
 
@@ -184,13 +185,15 @@ class SensorSuite:
             biases: the drawn constant errors.
             rho_kg_m3: water density (kg/m^3), for the hydrostatic pressure.
             atmosphere_pa: air pressure (Pa).
+            noise_scale: factor on every white noise's standard deviation (a perturbation).
         """
         self._spec = spec
         self._actuator = actuator
         self.biases = biases
         self._rho = rho_kg_m3
         self._atmosphere = atmosphere_pa
-        self._pressure_sigma = pressure_noise_pa(spec)
+        self._noise = noise_scale
+        self._pressure_sigma = pressure_noise_pa(spec) * noise_scale
         self.charge = BATTERY_START_CHARGE
 
     def frame(
@@ -218,15 +221,17 @@ class SensorSuite:
         self.charge = max(self.charge - current_a * truth.tick_s / (3600.0 * BATTERY_CAPACITY_AH),
                           0.0)
         n = rng.standard_normal(13).tolist()
-        attitude_sigma = math.radians(ATTITUDE_NOISE_SIGMA_DEG)
-        gyro_sigma = math.radians(spec.gyro_noise_density_deg_s_rthz * math.sqrt(spec.imu_rate_hz))
+        noise = self._noise
+        attitude_sigma = math.radians(ATTITUDE_NOISE_SIGMA_DEG) * noise
+        gyro_sigma = math.radians(spec.gyro_noise_density_deg_s_rthz
+                                  * math.sqrt(spec.imu_rate_hz)) * noise
         attitude_noise = (n[0] * attitude_sigma, n[1] * attitude_sigma, n[2] * attitude_sigma)
         rate_noise = (n[3] * gyro_sigma, n[4] * gyro_sigma, n[5] * gyro_sigma)
         pressure_noise = n[6] * self._pressure_sigma
-        temperature_noise = n[7] * TEMPERATURE_NOISE_C
-        pot_sigma = self._actuator.position_resolution_mm / 2.0
+        temperature_noise = n[7] * TEMPERATURE_NOISE_C * noise
+        pot_sigma = self._actuator.position_resolution_mm / 2.0 * noise
         pot_noise = (n[8] * pot_sigma, n[9] * pot_sigma, n[10] * pot_sigma, n[11] * pot_sigma)
-        battery_noise = n[12] * BATTERY_NOISE_V
+        battery_noise = n[12] * BATTERY_NOISE_V * noise
 
         status = McuStatus.PISTON_STALL if truth.piston_stalled else McuStatus.NONE
         lsb = math.radians(spec.imu_quantisation_deg)

@@ -80,6 +80,7 @@ class SimulatedMcu:
             biases,
             rho_kg_m3=config.water_density_kg_m3,
             atmosphere_pa=config.atmosphere_pa,
+            noise_scale=1.0 + config.perturbation.sensor_noise_pct / 100.0,
         )
         self._frame = self._sample(self._state.depth_m)
 

@@ -27,6 +27,13 @@ ALLOWED_PROJECT_IMPORTS: dict[str, tuple[str, ...]] = {
 }
 PROJECT_PACKAGES = ("autopilot", "sitl", "gcs_scripts")
 
+# The in-process lockstep (DESIGN.md section 10) is the daemon's objects without the daemon's
+# I/O: it alone in sitl/ builds the core and the endpoint as the daemon does, and writes its
+# tick log.
+INPROCESS_MODULES = ("sitl/inprocess.py",)
+INPROCESS_IMPORTS = ("autopilot.core", "autopilot.runtime.daemon", "autopilot.runtime.logs",
+                     "autopilot.runtime.storage")
+
 
 def _imports(path: Path) -> list[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
@@ -69,13 +76,16 @@ def test_pure_layers_do_no_io(layer: str) -> None:
 
 @pytest.mark.parametrize("layer", sorted(ALLOWED_PROJECT_IMPORTS))
 def test_lower_layers_do_not_import_higher_ones(layer: str) -> None:
-    allowed = ALLOWED_PROJECT_IMPORTS[layer]
+    def allowed(path: Path) -> tuple[str, ...]:
+        extra = INPROCESS_IMPORTS if path.relative_to(ROOT).as_posix() in INPROCESS_MODULES else ()
+        return ALLOWED_PROJECT_IMPORTS[layer] + extra
+
     offenders = [
         f"{path.relative_to(ROOT)} imports {name}"
         for path in _modules(layer)
         for name in _imports(path)
         if any(_matches(name, pkg) for pkg in PROJECT_PACKAGES)
-        and not any(_matches(name, ok) for ok in allowed)
+        and not any(_matches(name, ok) for ok in allowed(path))
     ]
     assert not offenders, offenders
 

@@ -7,6 +7,10 @@ this module only moves bytes and time between them and the OS:
   `SensorFrameReceived` runs `Autopilot.tick` and the command is written in that same callback,
   before control returns to the loop: the tick never waits on a ground station, a log or the
   disk. The tick's record goes to the per-tick log's memory buffer; its latency to `PerfStats`.
+  A tick that changed the mode, the armed state or the current mission item has the endpoint
+  polled at once, before the command is written, so that ground stations hear of it (HEARTBEAT,
+  MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT) in the same tick: SITL's lockstep relies
+  on it to end a mission at the same tick in every run.
 - The MCU link's silence timer (`McuLink.next_deadline`) is the wall-clock watchdog: one
   `loop.call_at`, armed lazily (it only moves later while frames flow, so an early wake just
   re-arms), calls `mcu_link_lost()` / `mcu_link_restored()` on the core and keeps heartbeats
@@ -19,9 +23,10 @@ this module only moves bytes and time between them and the OS:
 
 Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the pistons are told
 to HOLD, as the answer to the next sensor frame (the MCU accepts only a command for a tick it
-has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
-and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
-closed; then the persister and the log flusher finish their last writes and the files close.
+has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S, or the serial
+port is or goes down, the MCU's watchdog takes over); the serial task is cancelled and the
+ground-station sockets closed; then the persister and the log flusher finish their last
+writes and the files close.
 
 A reboot request (param1=1) does the same and then boots again in the same process: a clean
 restart of the task group with every object rebuilt, the parameters and the mission read back
@@ -123,8 +128,9 @@ def software_version() -> tuple[tuple[int, int, int], str]:
     return (major, minor, patch), git_hash
 
 
-def load_core(config: Config, store: DataStore) -> Autopilot:
-    """The core with the vehicle file, the stored parameters and the stored mission.
+def load_core(vehicle_file: Path | None, store: DataStore) -> Autopilot:
+    """The core with the vehicle file (None: the packaged one), the stored parameters and the
+    stored mission (SITL's in-process lockstep builds its core with this too).
 
     What could not be used is reported through the core's STATUSTEXT queue (and logged).
 
@@ -133,7 +139,7 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     """
     params = ParamStore(default_param_specs())
     notices = store.load_params(params)
-    autopilot = Autopilot(load_vehicle(config.vehicle_file), params)
+    autopilot = Autopilot(load_vehicle(vehicle_file), params)
     items, messages = store.load_mission()
     notices += messages
     if items:
@@ -176,7 +182,9 @@ class Daemon:
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
-        self._hold_sent = asyncio.Event()
+        self._hold_sent = False
+        self._hold_over = asyncio.Event()  # HOLD sent, or the serial port down
+        self._reported: tuple[int, int, int] | None = None
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
         self.endpoint = GcsEndpoint(self.autopilot, identity, clock.now())
@@ -252,11 +260,16 @@ class Daemon:
     async def _hold_pistons(self) -> None:
         """Answer the next sensor frame with HOLD (see the module docstring)."""
         self._hold_requested = True
+        if not self._serial.connected:
+            self._hold_over.set()
         try:
-            await asyncio.wait_for(self._hold_sent.wait(), HOLD_WAIT_S)
+            await asyncio.wait_for(self._hold_over.wait(), HOLD_WAIT_S)
         except TimeoutError:
             logger.warning("no sensor frame within %.0f ms: HOLD not sent, the MCU's watchdog "
                            "takes over", HOLD_WAIT_S * 1e3)
+            return
+        if not self._hold_sent:
+            logger.info("the MCU serial port is down: HOLD not sent, the MCU's watchdog takes over")
 
     def _close_gcs(self) -> None:
         for transport in self._transports:
@@ -272,8 +285,14 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
-        if not connected:
-            logger.warning("MCU serial link down; the link watchdog will report the silence")
+        if connected:
+            return
+        if self._hold_requested:
+            self._hold_over.set()
+        if self._stop.is_set():
+            logger.info("MCU serial link closed while stopping")
+            return
+        logger.warning("MCU serial link down; the link watchdog will report the silence")
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -281,12 +300,18 @@ class Daemon:
             for event in self._mcu.events_received():
                 if isinstance(event, SensorFrameReceived):
                     result = self.autopilot.tick(event.frame)
+                    record = result.record
+                    reported = (record.mode, record.armed, record.mission_seq)
+                    if reported != self._reported:
+                        self._reported = reported
+                        self._report_now()
                     command = result.command
-                    if self._hold_requested and not self._hold_sent.is_set():
+                    if self._hold_requested and not self._hold_sent:
                         command = replace(self.autopilot.hold_command(), tick=command.tick)
                         logger.info("pistons told to HOLD at %s mm",
                                     ", ".join(f"{mm:.1f}" for mm in command.target_mm))
-                        self._hold_sent.set()
+                        self._hold_sent = True
+                        self._hold_over.set()
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
@@ -349,6 +374,15 @@ class Daemon:
         except Exception:
             self.gcs_errors += 1
             logger.exception("ground-station input from %s dropped", channel)
+        self._pump_gcs()
+
+    def _report_now(self) -> None:
+        """Poll the endpoint now (the tick changed what ground stations are told of)."""
+        try:
+            self.endpoint.poll(self._clock.now())
+        except Exception:
+            self.gcs_errors += 1
+            logger.exception("ground-station endpoint poll failed")
         self._pump_gcs()
 
     def _on_gcs_timer(self) -> None:
@@ -428,7 +462,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
         store = DataStore(config.data_dir)
-        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store)
+        autopilot = load_core(config.vehicle_file, store)
+        daemon = Daemon(config, clock, run_dir, identity, autopilot, store)
         # Everything loaded so far (the MAVLink dialects' thousands of classes, the core) lives
         # for the whole boot; a full collection walking it takes 8-12 ms, which showed as the
         # p99 of the frame-to-command latency. Freezing it leaves the collector only what the

@@ -74,7 +74,7 @@ def _config(tmp_path: Path, gcs: str = "udpin:127.0.0.1:0") -> Config:
 def _daemon(config: Config, clock: LoopClock) -> Daemon:
     store = DataStore(config.data_dir)
     return Daemon(config, clock, make_run_dir(config.log_dir, 0.0), IDENTITY,
-                  load_core(config, store), store)
+                  load_core(config.vehicle_file, store), store)
 
 
 async def _until(condition: Callable[[], bool], timeout_s: float = 5.0) -> None:

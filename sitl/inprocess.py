@@ -1,0 +1,420 @@
+"""`reefglider-sitl --in-process`: the lockstep in one process, with no pty, socket or event loop.
+
+The same sans-IO objects as a pty run, wired by a plain loop (DESIGN.md section 10):
+
+    plant + sensors (SimulatedMcu) -> MCU emulator -> faulty line -> bytes -> McuLink -> core
+        ^                                                                          |
+        +---------------- MCU emulator <- bytes <- McuLink <- PistonCommand <------+
+    headless ground station (InProcessGcs) <- MAVLink bytes -> GcsEndpoint -> core
+
+The core is built as the daemon builds it (`load_core`: the parameters and the stored mission of
+`--data-dir`, read and never written back), the frames and commands go through the MAVLink
+encoding both ends use on the wire, and the ground station's script is the pty run's own
+(`sitl.headless.fly`, its requests answered before they return). The loop does, per tick, what
+the pty lockstep and the daemon do, in the same order:
+
+1. the frame of tick n (through the line's faults) to McuLink; the core's tick on each sensor
+   frame, the endpoint polled at once when the tick changed the mode, the armed state or the
+   current item (as the daemon does), the command back to the emulator, the record to the
+   tick log;
+2. the ground station reads what the endpoint sent, the mission watch judges, the duration
+   is checked; the record ends at tick n when the run stops;
+3. the script's waits due at t_n are resumed (its requests answered by the endpoint), then
+   the ground station's HEARTBEAT at every 50th tick;
+4. the plant advances to tick n+1 under the command the emulator has in force.
+
+So a run writes, for the same seed and options, the truth file and the tick log of the pty
+lockstep, byte for byte (tests/sitl_runner/test_inprocess.py), at the cost of one Python
+process and no context switch per tick. What a pty run has and this has not: other ground
+stations (`--gcs`), a daemon started by hand, the `.tlog` and the PM records.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Coroutine, Generator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from autopilot.core.autopilot import Autopilot, TickRecord
+from autopilot.model.vehicle import load_vehicle
+from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
+from autopilot.protocol.mcu_link import (
+    AUTOPILOT_COMPONENT_ID,
+    LinkRestored,
+    McuLink,
+    SensorFrameReceived,
+)
+from autopilot.runtime.daemon import load_core
+from autopilot.runtime.logs import TICKLOG_NAME, TickLog, make_run_dir
+from autopilot.runtime.storage import DataStore
+from gcs_scripts.mission_files import Item
+from sitl.faults import FaultyLine
+from sitl.gcs_client import GcsTimeout, GroundStation, command_name
+from sitl.headless import ActionRefused, Gate, MissionWatch, fly
+from sitl.mcu_emulator import McuEmulator
+from sitl.plant import PlantConfig, PlantState
+from sitl.runner import (
+    FAULT_STREAM,
+    GCS_HEARTBEAT_EVERY_TICKS,
+    SITL_MCU_TIMEOUT_S,
+    TICK_S,
+    DaemonChoice,
+    RunnerConfig,
+    StopReason,
+    reached,
+    report_lines,
+)
+from sitl.simulated_mcu import SimulatedMcu
+from sitl.simulation import Simulation
+from sitl.truth import TruthWriter
+
+GCS_CHANNEL = "headless"
+"""The in-process ground station's channel name at the endpoint."""
+DRAIN_EVERY_TICKS = 50
+"""The endpoint is polled at least this often (its STATUSTEXT queue drained, HEARTBEATs)."""
+
+TickObserver = Callable[[TickRecord, PlantState], None]
+"""Called once per recorded tick with the core's record and the plant's state after it."""
+
+
+class InProcessGcs(GroundStation):
+    """The headless ground station wired straight to a `GcsEndpoint` on one channel.
+
+    Frames go to the endpoint as bytes and its answers come back as bytes, so every request
+    takes the same MAVLink encoding (float32 parameters included) as over UDP. Requests are
+    answered before `command` and `upload_mission` return; they are coroutines only so that
+    `sitl.headless.fly` drives both ground stations.
+
+    Args:
+        endpoint: the vehicle's endpoint.
+        vehicle_system_id: the vehicle's MAVLink system id.
+        on_text: called with (severity, text) for every STATUSTEXT from the vehicle.
+    """
+
+    def __init__(self, endpoint: GcsEndpoint, vehicle_system_id: int,
+                 on_text: Callable[[int, str], None]) -> None:
+        super().__init__(vehicle_system_id, on_text)
+        self._endpoint = endpoint
+        self._outbox: list[bytes] = []
+        self.now = 0.0
+        endpoint.add_channel(GCS_CHANNEL)
+
+    def _transmit(self, frame: bytes) -> None:
+        self._outbox.append(frame)
+
+    def exchange(self) -> None:
+        """Deliver what this side sent and read what the endpoint answered, until both are
+        quiet (an answer may lead to the next request: a mission upload)."""
+        endpoint = self._endpoint
+        while True:
+            outgoing, self._outbox = self._outbox, []
+            for frame in outgoing:
+                endpoint.receive_data(GCS_CHANNEL, frame, self.now)
+            incoming = endpoint.data_to_send()
+            for _, frame in incoming:
+                self.receive(frame)
+            endpoint.tlog_records()  # no .tlog in process; drained so it does not grow
+            endpoint.events()  # reboot, shutdown and storage requests: nothing to act on here
+            if not outgoing and not incoming:
+                return
+
+    async def command(self, command: int, params: Sequence[float], timeout_s: float) -> int:
+        """COMMAND_LONG; returns the ACK's MAV_RESULT. Raises GcsTimeout without an ACK."""
+        self.send_command(command, params)
+        self.exchange()
+        if command not in self.acks:
+            raise GcsTimeout(f"no COMMAND_ACK for {command_name(command)}")
+        return self.acks.pop(command)
+
+    async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
+        """The mission upload protocol; returns the final MAV_MISSION_RESULT. Raises
+        GcsTimeout when the endpoint stops answering before its MISSION_ACK."""
+        upload = self.start_upload(items)
+        try:
+            self.exchange()
+        finally:
+            self.finish_upload(upload)
+        if upload.result is None:
+            raise GcsTimeout(f"mission upload stalled after item {upload.last_sent} of "
+                             f"{len(upload.items)}")
+        return upload.result
+
+
+class _Wait:
+    """What the script awaits on `_ScriptClock.wait_until`: resumed at vehicle time t_s."""
+
+    def __init__(self, t_s: float) -> None:
+        self.t_s = t_s
+
+    def __await__(self) -> Generator[_Wait, None, None]:
+        yield self
+
+
+class _ScriptClock:
+    """Vehicle time for the ground station's script (sitl.headless.VehicleClock)."""
+
+    def __init__(self) -> None:
+        self.t_s = 0.0
+
+    def wait_until(self, t_s: float) -> _Wait:
+        return _Wait(t_s)
+
+
+class _Script:
+    """The ground station's coroutine, resumed when the vehicle time it waits for is reached."""
+
+    def __init__(self, coroutine: Coroutine[Any, Any, None]) -> None:
+        self._coroutine = coroutine
+        self._wake_s = 0.0
+        self.done = False
+
+    def run_due(self, t_s: float) -> None:
+        """Run it until it waits for a later time or ends.
+
+        Raises:
+            ActionRefused: the vehicle refused a request (the script ends).
+        """
+        if self.done or not reached(self._wake_s, t_s):
+            return
+        try:
+            wait = self._coroutine.send(None)
+        except StopIteration:
+            self.done = True
+            return
+        assert isinstance(wait, _Wait), f"the script awaited {wait!r}, not vehicle time"
+        self._wake_s = wait.t_s
+
+    def close(self) -> None:
+        """Abandon it (the run ended first)."""
+        self._coroutine.close()
+
+
+@dataclass(frozen=True, slots=True)
+class InProcessResult:
+    """What an in-process run did.
+
+    Attributes:
+        status: the exit status (0 clean, 1 failed).
+        reason: why it stopped.
+        failure: what failed, or None.
+        ticks: ticks recorded (tick 0 included).
+        wall_s: wall-clock time of the loop (s), start-up excluded.
+        items_reached: distinct mission items reached.
+        mission_total: the mission's items (0 without a mission).
+    """
+
+    status: int
+    reason: StopReason
+    failure: str | None
+    ticks: int
+    wall_s: float
+    items_reached: int
+    mission_total: int
+
+
+class InProcessRun:
+    """One in-process lockstep run: build with a config, then `run()`.
+
+    Args:
+        config: the run (lockstep only: config.speedup must be None, the daemon SPAWN).
+        say: prints one line for the operator.
+        tick_log: write the daemon's per-tick log under config.log_dir.
+        observer: called for every recorded tick (campaign metrics).
+
+    Raises:
+        ValueError: a config the in-process loop cannot run.
+    """
+
+    def __init__(self, config: RunnerConfig, say: Callable[[str], None], *,
+                 tick_log: bool = True, observer: TickObserver | None = None) -> None:
+        if config.speedup is not None:
+            raise ValueError("--in-process is lockstep only: it takes --speedup max (the "
+                             "default with --in-process)")
+        if config.daemon is not DaemonChoice.SPAWN:
+            raise ValueError("--in-process runs the daemon's objects itself: no --no-autopilot "
+                             "or --open-loop")
+        self._config = config
+        self._say = say
+        self._tick_log = tick_log
+        self._observer = observer
+        self._reason: StopReason | None = None
+        self._failure: str | None = None
+        self._reported: tuple[int, int, int] | None = None
+        self._record: TickRecord | None = None
+        self._endpoint: GcsEndpoint | None = None
+        self._clock = _ScriptClock()
+        self._watch: MissionWatch | None = None
+        self._last_text = ""
+
+    def _stop(self, reason: StopReason, failure: str | None = None) -> None:
+        if self._reason is None:
+            self._reason, self._failure = reason, failure
+
+    def run(self) -> InProcessResult:
+        """Run until the duration, the mission's end, a refusal or Ctrl-C.
+
+        Raises:
+            VehicleFileError: the vehicle file cannot be used.
+            OSError: the truth file or the tick log cannot be written.
+        """
+        config = self._config
+        model_file = config.vehicle_file
+        mcu = SimulatedMcu(
+            load_vehicle(model_file),
+            PlantConfig(water_density_kg_m3=config.water_density_kg_m3,
+                        perturbation=config.perturbation),
+            seed=config.seed, start_depth_m=config.start_depth_m)
+        line = FaultyLine(config.faults, np.random.Generator(
+            np.random.PCG64([config.seed, FAULT_STREAM])))
+        autopilot = load_core(model_file, DataStore(config.data_dir))
+        self._banner()
+        truth_file = None if config.truth_file is None else config.truth_file.open(
+            "w", encoding="utf-8", newline="")
+        ticklog = None
+        if self._tick_log:
+            run_dir = make_run_dir(config.log_dir, time.time())
+            ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
+            ticklog.open()
+        try:
+            sim = Simulation(mcu, McuEmulator(system_id=config.system_id), line,
+                             None if truth_file is None else TruthWriter(truth_file))
+            gcs, script = self._ground_station(autopilot)
+            sim.warm_up()
+            wall_start_s = time.perf_counter()
+            try:
+                self._loop(sim, autopilot, gcs, script, ticklog)
+            except KeyboardInterrupt:
+                self._stop(StopReason.INTERRUPTED)
+            finally:
+                if script is not None:
+                    script.close()
+            wall_s = time.perf_counter() - wall_start_s
+        finally:
+            if truth_file is not None:
+                truth_file.close()
+            if ticklog is not None:
+                ticklog.close()
+        reason = self._reason or StopReason.INTERRUPTED
+        for text in report_lines(config, sim, reason, gcs):
+            self._say(text)
+        if self._failure is not None:
+            self._say(f"sitl: FAILED: {self._failure}")
+        ticks = sim.figures().ticks
+        self._say(f"in-process lockstep: {ticks} ticks in {wall_s:.2f} s wall, "
+                  f"{ticks * TICK_S / max(wall_s, 1e-9):.1f} x real time")
+        return InProcessResult(
+            status=1 if reason is StopReason.FAILED else 0, reason=reason, failure=self._failure,
+            ticks=ticks + 1, wall_s=wall_s,
+            items_reached=0 if gcs is None else len(set(gcs.items_reached)),
+            mission_total=0 if config.actions.mission is None else len(config.actions.mission))
+
+    def _ground_station(self, autopilot: Autopilot
+                        ) -> tuple[InProcessGcs | None, _Script | None]:
+        config = self._config
+        if not config.actions.any:
+            return None, None
+        identity = VehicleIdentity(system_id=config.system_id,
+                                   component_id=AUTOPILOT_COMPONENT_ID, sw_version=(0, 0, 0),
+                                   git_hash="")
+        endpoint = GcsEndpoint(autopilot, identity, 0.0)
+        gcs = InProcessGcs(endpoint, config.system_id, self._vehicle_text)
+        self._endpoint = endpoint
+
+        async def script() -> None:
+            await fly(gcs, config.actions, self._clock, Gate(), self._say)
+            if config.actions.mission is not None:
+                self._watch = MissionWatch(gcs)
+
+        return gcs, _Script(script())
+
+    def _loop(self, sim: Simulation, autopilot: Autopilot, gcs: InProcessGcs | None,
+              script: _Script | None, ticklog: TickLog | None) -> None:
+        config = self._config
+        last_tick = config.duration_ticks
+        link = McuLink(timeout_s=SITL_MCU_TIMEOUT_S, system_id=config.system_id)
+        emulator = sim.emulator
+        observer = self._observer
+        endpoint = self._endpoint
+        while True:
+            now = sim.t_s
+            link.receive_data(sim.transmit(), now)
+            for event in link.events_received():
+                if isinstance(event, SensorFrameReceived):
+                    result = autopilot.tick(event.frame)
+                    record = result.record
+                    reported = (record.mode, record.armed, record.mission_seq)
+                    if endpoint is not None and gcs is not None and (
+                            reported != self._reported or record.tick % DRAIN_EVERY_TICKS == 0):
+                        self._reported = reported
+                        endpoint.poll(now)
+                        gcs.now = now
+                        gcs.exchange()
+                    link.send_command(result.command)
+                    emulator.receive_data(link.data_to_send(), now)
+                    self._record = record
+                    if ticklog is not None:
+                        ticklog.append_row(record.row())
+                elif isinstance(event, LinkRestored):
+                    autopilot.mcu_link_restored()
+            if gcs is not None and self._watch is not None:
+                end = self._watch.check(now)
+                if end is not None:
+                    self._watch = None
+                    if end.interrupted is None:
+                        self._stop(StopReason.MISSION_END)
+                    else:
+                        self._stop(StopReason.FAILED, end.interrupted)
+            if sim.tick == last_tick:
+                self._stop(StopReason.DURATION)
+            if observer is not None and self._record is not None:
+                observer(self._record, sim.mcu.state)
+            if self._reason is not None:
+                sim.stop_recording()
+                return
+            if script is not None and gcs is not None:
+                self._clock.t_s = now
+                gcs.now = now
+                try:
+                    script.run_due(now)
+                except ActionRefused as exc:
+                    self._stop(StopReason.FAILED, str(exc))
+                if (sim.tick + 1) % GCS_HEARTBEAT_EVERY_TICKS == 0:
+                    gcs.send_heartbeat()
+                    gcs.exchange()
+                if self._reason is not None:
+                    sim.stop_recording()
+                    return
+            sim.advance()
+
+    def _banner(self) -> None:
+        config = self._config
+        vehicle = config.vehicle_file or "packaged default"
+        start = ("floating at the surface" if config.start_depth_m is None
+                 else f"at {config.start_depth_m:g} m")
+        self._say(f"ReefGlider SITL: in-process lockstep, seed {config.seed}, vehicle {vehicle}, "
+                  f"water {config.water_density_kg_m3:g} kg/m^3, starting {start}")
+        if config.perturbation.any:
+            self._say(f"  plant perturbed: {config.perturbation.describe()}")
+        self._say(f"  parameters and mission (read only): {config.data_dir.resolve()}")
+        if self._tick_log:
+            self._say(f"  tick log under: {config.log_dir.resolve()}")
+        if config.truth_file is not None:
+            self._say(f"  truth: {config.truth_file}")
+
+    def _vehicle_text(self, severity: int, text: str) -> None:
+        if text != self._last_text:
+            self._say(f"vehicle: {text}")
+        self._last_text = text
+
+
+def run(config: RunnerConfig, say: Callable[[str], None]) -> int:
+    """One in-process run (`reefglider-sitl --in-process`); returns the exit status.
+
+    Raises:
+        VehicleFileError: the vehicle file cannot be used.
+        OSError: the truth file or the tick log cannot be written.
+    """
+    return InProcessRun(config, say).run().status
