@@ -16,9 +16,10 @@ from autopilot.core.state import Mode
 from autopilot.errors import VehicleFileError
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
-from sitl import inprocess
+from sitl import inprocess, perturb
 from sitl.faults import LinkFaults
 from sitl.headless import GcsActions
+from sitl.plant import PlantConfig
 from sitl.runner import (
     DEFAULT_DATA_DIR,
     DEFAULT_GCS_URL,
@@ -35,6 +36,7 @@ EPILOG = """examples:
   reefglider-sitl --speedup max --duration 300 --arm --mode ALT_HOLD --target-depth 0.5
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
   reefglider-sitl --mission missions/depth_hold.toml --in-process --truth t.csv
+  reefglider-sitl --mission missions/depth_hold.toml --in-process --perturb mass=5,cob_x_mm=3
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
 """
@@ -110,6 +112,13 @@ def _attitude(text: str) -> tuple[float, float]:
     return roll, pitch
 
 
+def _perturbation(text: str) -> dict[str, float]:
+    try:
+        return perturb.parse(text)
+    except perturb.PerturbError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _mode(text: str) -> Mode:
     try:
         return Mode[text.upper()]
@@ -143,8 +152,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="simulated seconds to run, then exit 0 (default: until Ctrl-C)")
     run.add_argument("--vehicle", type=Path, metavar="FILE",
                      help="vehicle TOML (default: the packaged reefglider.toml)")
-    run.add_argument("--water", type=_water, default=997.0, metavar="fresh|salt|KG_M3",
+    run.add_argument("--water", type=_water, metavar="fresh|salt|KG_M3",
                      help="water density: fresh 997, salt 1025, or kg/m^3 (default fresh)")
+    run.add_argument("--perturb", type=_perturbation, metavar="KEY=VALUE,...",
+                     help="a plant that differs from the vehicle model, e.g. "
+                          "mass=5,volume=-1,cob_x_mm=3,drag=20 (percent, or the unit the key "
+                          "names; keys: " + perturb.known_keys() + ")")
     run.add_argument("--start-depth", type=_non_negative, metavar="M",
                      help="starting depth in m (default: floating at the surface)")
     run.add_argument("--truth", type=Path, metavar="FILE",
@@ -211,9 +224,18 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         choice = DaemonChoice.BY_HAND
     else:
         choice = DaemonChoice.SPAWN
+    values = args.perturb or {}
+    if args.water is not None and "water_density_kg_m3" in values:
+        raise ValueError("give the water's density once: --water or --perturb "
+                         "water_density_kg_m3")
+    base = PlantConfig(water_density_kg_m3=WATER_DENSITY_KG_M3["fresh"] if args.water is None
+                       else args.water)
+    plant = perturb.plant_config(values, base)
     return RunnerConfig(
         speedup=speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
-        water_density_kg_m3=args.water, start_depth_m=args.start_depth, truth_file=args.truth,
+        water_density_kg_m3=plant.water_density_kg_m3, perturbation=plant.perturbation,
+        current_ned_m_s=plant.current_ned_m_s, start_depth_m=args.start_depth,
+        truth_file=args.truth,
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),

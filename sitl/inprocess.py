@@ -55,7 +55,7 @@ from sitl.faults import FaultyLine
 from sitl.gcs_client import GcsTimeout, GroundStation, command_name
 from sitl.headless import ActionRefused, Gate, MissionWatch, fly
 from sitl.mcu_emulator import McuEmulator
-from sitl.plant import PlantConfig, PlantState
+from sitl.plant import PlantState
 from sitl.runner import (
     FAULT_STREAM,
     GCS_HEARTBEAT_EVERY_TICKS,
@@ -64,6 +64,7 @@ from sitl.runner import (
     DaemonChoice,
     RunnerConfig,
     StopReason,
+    perturbation_text,
     reached,
     report_lines,
 )
@@ -262,11 +263,8 @@ class InProcessRun:
         """
         config = self._config
         model_file = config.vehicle_file
-        mcu = SimulatedMcu(
-            load_vehicle(model_file),
-            PlantConfig(water_density_kg_m3=config.water_density_kg_m3,
-                        perturbation=config.perturbation),
-            seed=config.seed, start_depth_m=config.start_depth_m)
+        mcu = SimulatedMcu(load_vehicle(model_file), config.plant_config(), seed=config.seed,
+                           start_depth_m=config.start_depth_m)
         line = FaultyLine(config.faults, np.random.Generator(
             np.random.PCG64([config.seed, FAULT_STREAM])))
         autopilot = load_core(model_file, DataStore(config.data_dir))
@@ -396,8 +394,9 @@ class InProcessRun:
                  else f"at {config.start_depth_m:g} m")
         self._say(f"ReefGlider SITL: in-process lockstep, seed {config.seed}, vehicle {vehicle}, "
                   f"water {config.water_density_kg_m3:g} kg/m^3, starting {start}")
-        if config.perturbation.any:
-            self._say(f"  plant perturbed: {config.perturbation.describe()}")
+        perturbed = perturbation_text(config)
+        if perturbed:
+            self._say(f"  plant perturbed: {perturbed}")
         self._say(f"  parameters and mission (read only): {config.data_dir.resolve()}")
         if self._tick_log:
             self._say(f"  tick log under: {config.log_dir.resolve()}")

@@ -107,15 +107,6 @@ class Perturbation:
         """Each piston's zero offset (mm), FL BL BR FR."""
         return (self.offset_fl_mm, self.offset_bl_mm, self.offset_br_mm, self.offset_fr_mm)
 
-    @property
-    def any(self) -> bool:
-        """True when the plant differs from the model at all."""
-        return any(getattr(self, f.name) != 0.0 for f in dataclasses.fields(self))
-
-    def describe(self) -> str:
-        """The non-zero terms, as `name=value` (the field names)."""
-        return ", ".join(f"{f.name}={getattr(self, f.name):g}" for f in dataclasses.fields(self)
-                         if getattr(self, f.name) != 0.0)
 
 
 @dataclass(frozen=True, slots=True)

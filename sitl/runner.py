@@ -60,6 +60,7 @@ import numpy as np
 
 from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
+from sitl import perturb
 from sitl.faults import FaultyLine, LinkFaults
 from sitl.gcs_client import GcsClient, GroundStation
 from sitl.headless import ActionRefused, Gate, GcsActions, MissionWatch, fly
@@ -135,6 +136,7 @@ class RunnerConfig:
         actions: what the headless ground station does.
         lockstep_guard_s: lockstep's wall-clock guard (s; not on the command line).
         perturbation: how the plant differs from the vehicle model (`--perturb`).
+        current_ned_m_s: a uniform water current, NED (m/s; `--perturb current_*_m_s`).
     """
 
     speedup: float | None = 1.0
@@ -154,6 +156,7 @@ class RunnerConfig:
     actions: GcsActions = GcsActions()
     lockstep_guard_s: float = LOCKSTEP_GUARD_S
     perturbation: Perturbation = Perturbation()
+    current_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         if self.speedup is not None and not (math.isfinite(self.speedup) and self.speedup > 0):
@@ -167,6 +170,11 @@ class RunnerConfig:
         if self.daemon is DaemonChoice.OPEN_LOOP and (self.actions.any or self.faults.any):
             raise ValueError("--open-loop has no daemon: no ground-station actions or link "
                              "faults")
+
+    def plant_config(self) -> PlantConfig:
+        """The plant's environment and perturbation."""
+        return PlantConfig(water_density_kg_m3=self.water_density_kg_m3,
+                           current_ned_m_s=self.current_ned_m_s, perturbation=self.perturbation)
 
     @property
     def duration_ticks(self) -> int | None:
@@ -284,9 +292,8 @@ class Runner:
         """
         config = self._config
         model = load_vehicle(config.vehicle_file)
-        mcu = SimulatedMcu(model, PlantConfig(water_density_kg_m3=config.water_density_kg_m3,
-                                              perturbation=config.perturbation),
-                           seed=config.seed, start_depth_m=config.start_depth_m)
+        mcu = SimulatedMcu(model, config.plant_config(), seed=config.seed,
+                           start_depth_m=config.start_depth_m)
         line = FaultyLine(config.faults, np.random.Generator(
             np.random.PCG64([config.seed, FAULT_STREAM])))
         loop = asyncio.get_running_loop()
@@ -594,6 +601,9 @@ class Runner:
         say = self._say
         say(f"ReefGlider SITL: {pace}, seed {config.seed}, vehicle {vehicle}, water "
             f"{config.water_density_kg_m3:g} kg/m^3, starting {start}")
+        perturbed = perturbation_text(config)
+        if perturbed:
+            say(f"  plant perturbed: {perturbed}")
         if config.daemon is DaemonChoice.OPEN_LOOP:
             assert config.open_loop_mm is not None
             say("  open loop, no daemon: pistons held at "
@@ -636,6 +646,12 @@ class Runner:
             self._say(f"real time x{config.speedup:g}: {self._overruns} overruns")
         if self._failure is not None:
             self._say(f"sitl: FAILED: {self._failure}")
+
+
+def perturbation_text(config: RunnerConfig) -> str:
+    """How the run's plant differs from the model, as `--perturb` writes it ("" if not)."""
+    base = PlantConfig(water_density_kg_m3=config.water_density_kg_m3)
+    return perturb.format_values(perturb.values_of(config.plant_config(), base))
 
 
 def report_lines(config: RunnerConfig, sim: Simulation, reason: StopReason,
