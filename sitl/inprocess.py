@@ -53,6 +53,7 @@ from autopilot.runtime.storage import DataStore
 from gcs_scripts.mission_files import Item
 from sitl.faults import FaultyLine
 from sitl.gcs_client import GcsTimeout, GroundStation, command_name
+from sitl.hardware_faults import HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, MissionWatch, fly
 from sitl.mcu_emulator import McuEmulator
 from sitl.plant import PlantState
@@ -77,8 +78,15 @@ GCS_CHANNEL = "headless"
 DRAIN_EVERY_TICKS = 50
 """The endpoint is polled at least this often (its STATUSTEXT queue drained, HEARTBEATs)."""
 
+WALL_CHECK_EVERY_TICKS = 50
+"""How often the wall-clock limit is checked (ticks)."""
+
 TickObserver = Callable[[TickRecord, PlantState], None]
 """Called once per recorded tick with the core's record and the plant's state after it."""
+
+
+class RunTimeout(TimeoutError):
+    """The run took longer than its wall-clock limit."""
 
 
 class InProcessGcs(GroundStation):
@@ -224,13 +232,15 @@ class InProcessRun:
         say: prints one line for the operator.
         tick_log: write the daemon's per-tick log under config.log_dir.
         observer: called for every recorded tick (campaign metrics).
+        wall_limit_s: raise RunTimeout when the loop has run this long (wall-clock s).
 
     Raises:
         ValueError: a config the in-process loop cannot run.
     """
 
     def __init__(self, config: RunnerConfig, say: Callable[[str], None], *,
-                 tick_log: bool = True, observer: TickObserver | None = None) -> None:
+                 tick_log: bool = True, observer: TickObserver | None = None,
+                 wall_limit_s: float | None = None) -> None:
         if config.speedup is not None:
             raise ValueError("--in-process is lockstep only: it takes --speedup max (the "
                              "default with --in-process)")
@@ -241,6 +251,7 @@ class InProcessRun:
         self._say = say
         self._tick_log = tick_log
         self._observer = observer
+        self._wall_limit_s = wall_limit_s
         self._reason: StopReason | None = None
         self._failure: str | None = None
         self._reported: tuple[int, int, int] | None = None
@@ -260,6 +271,7 @@ class InProcessRun:
         Raises:
             VehicleFileError: the vehicle file cannot be used.
             OSError: the truth file or the tick log cannot be written.
+            RunTimeout: the wall-clock limit was reached (the files are closed).
         """
         config = self._config
         model_file = config.vehicle_file
@@ -278,7 +290,8 @@ class InProcessRun:
             ticklog.open()
         try:
             sim = Simulation(mcu, McuEmulator(system_id=config.system_id), line,
-                             None if truth_file is None else TruthWriter(truth_file))
+                             None if truth_file is None else TruthWriter(truth_file),
+                             hardware=HardwareFaultPlan(config.hardware))
             gcs, script = self._ground_station(autopilot)
             sim.warm_up()
             wall_start_s = time.perf_counter()
@@ -336,8 +349,14 @@ class InProcessRun:
         emulator = sim.emulator
         observer = self._observer
         endpoint = self._endpoint
+        deadline = (None if self._wall_limit_s is None
+                    else time.perf_counter() + self._wall_limit_s)
         while True:
             now = sim.t_s
+            if deadline is not None and sim.tick % WALL_CHECK_EVERY_TICKS == 0 \
+                    and time.perf_counter() > deadline:
+                raise RunTimeout(f"still running after {self._wall_limit_s:g} s of wall time, "
+                                 f"at t={now:.2f} s of vehicle time")
             link.receive_data(sim.transmit(), now)
             for event in link.events_received():
                 if isinstance(event, SensorFrameReceived):
@@ -397,6 +416,9 @@ class InProcessRun:
         perturbed = perturbation_text(config)
         if perturbed:
             self._say(f"  plant perturbed: {perturbed}")
+        for fault in config.hardware:
+            until = "" if fault.end_s is None else f" until {fault.end_s:g} s"
+            self._say(f"  hardware fault: {fault.kind.value} at {fault.start_s:g} s{until}")
         self._say(f"  parameters and mission (read only): {config.data_dir.resolve()}")
         if self._tick_log:
             self._say(f"  tick log under: {config.log_dir.resolve()}")

@@ -29,8 +29,8 @@ PROJECT_PACKAGES = ("autopilot", "sitl", "gcs_scripts")
 
 # The in-process lockstep (DESIGN.md section 10) is the daemon's objects without the daemon's
 # I/O: it alone in sitl/ builds the core and the endpoint as the daemon does, and writes its
-# tick log.
-INPROCESS_MODULES = ("sitl/inprocess.py",)
+# tick log; the campaigns built on it read the core's tick records.
+INPROCESS_MODULES = ("sitl/inprocess.py", "sitl/campaign/")
 INPROCESS_IMPORTS = ("autopilot.core", "autopilot.runtime.daemon", "autopilot.runtime.logs",
                      "autopilot.runtime.storage")
 
@@ -77,7 +77,8 @@ def test_pure_layers_do_no_io(layer: str) -> None:
 @pytest.mark.parametrize("layer", sorted(ALLOWED_PROJECT_IMPORTS))
 def test_lower_layers_do_not_import_higher_ones(layer: str) -> None:
     def allowed(path: Path) -> tuple[str, ...]:
-        extra = INPROCESS_IMPORTS if path.relative_to(ROOT).as_posix() in INPROCESS_MODULES else ()
+        name = path.relative_to(ROOT).as_posix()
+        extra = INPROCESS_IMPORTS if name.startswith(INPROCESS_MODULES) else ()
         return ALLOWED_PROJECT_IMPORTS[layer] + extra
 
     offenders = [

@@ -36,8 +36,9 @@ every descriptor by hand, and could not be exercised by an in-process test.
 
 An exception escaping the core in the serial callback is a bug: it is logged and the daemon
 stops with exit status 1 without sending HOLD, so the MCU's 500 ms watchdog surfaces the
-vehicle. An exception from the ground-station side is logged and that input dropped; the
-vehicle keeps flying.
+vehicle. An exception from the ground-station side is caught at the endpoint's service
+boundary (or, as a last resort, around the endpoint call), that input dropped, and logged once
+with its traceback and then as a count (`gcs.faults`); the vehicle keeps flying and talking.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ import functools
 import gc
 import json
 import logging
+import logging.handlers
 import signal
 import subprocess
 from collections.abc import Hashable
@@ -55,16 +57,23 @@ from dataclasses import asdict, replace
 from importlib import metadata
 from pathlib import Path
 
+from pymavlink.dialects.v20 import ardupilotmega
+
 from autopilot.core.autopilot import Autopilot, TickRecord
+from autopilot.core.mission_items import MissionLimits, check_mission
 from autopilot.core.params import ParamStore, default_param_specs
+from autopilot.core.state import Severity, StatusText
 from autopilot.model.vehicle import load_vehicle
+from autopilot.protocol.dialect import reefglider_mcu
 from autopilot.protocol.gcs.events import (
     RebootRequested,
     ShutdownRequested,
     StorageWriteRequested,
     SystemTimeReceived,
 )
+from autopilot.protocol.gcs.faults import FaultLog, FaultReport
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
+from autopilot.protocol.mavlink_codec import require_crc_check
 from autopilot.protocol.mcu_link import (
     AUTOPILOT_COMPONENT_ID,
     LinkLost,
@@ -99,6 +108,10 @@ from autopilot.runtime.storage import DataStore, Persister
 
 logger = logging.getLogger(__name__)
 
+DAEMON_LOG_MAX_BYTES = 4 * 1024 * 1024
+DAEMON_LOG_BACKUPS = 4
+"""`daemon.log` is rotated by size (daemon.log.1 ... .4): at most 20 MB of text per boot, however
+long it runs and whatever repeats in it."""
 HOLD_WAIT_S = 0.5  # how long shutdown waits for a frame to answer with HOLD (the MCU's watchdog)
 
 
@@ -143,10 +156,15 @@ def load_core(vehicle_file: Path | None, store: DataStore) -> Autopilot:
     items, messages = store.load_mission()
     notices += messages
     if items:
-        decision = autopilot.replace_mission(items)
-        if not decision.accepted:
-            notices += store.keep_refused_copy(store.mission_path, [decision.reason],
-                                               "no mission")
+        check = check_mission(items, MissionLimits.from_params(params.value))
+        refusal = None if check.accepted else check.reason
+        if refusal is None:
+            decision = autopilot.replace_mission(items)
+            refusal = None if decision.accepted else decision.reason
+        if refusal is not None:
+            notices += [StatusText(Severity.WARNING, f"stored mission refused: {refusal}"),
+                        store.move_aside(store.mission_path, refusal, "no mission",
+                                         tag="refused")]
     for notice in notices:
         autopilot.notify(notice)
     return autopilot
@@ -175,10 +193,12 @@ class Daemon:
         self.outcome = Outcome.STOP
 
         self.autopilot = autopilot
-        self._persister = Persister(store, autopilot.params, autopilot)
+        self._persister = Persister(store, autopilot.params, autopilot,
+                                    notify=autopilot.notify)
 
         self._mcu = McuLink(timeout_s=config.mcu_timeout_s, system_id=config.system_id)
         self._serial = SerialLink(config.serial, self._on_serial_data, self._on_serial_state)
+        self._open_failures_at_loss = 0
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
@@ -192,6 +212,7 @@ class Daemon:
         self._transports: list[Transport] = []
         self._channel_transport: dict[Hashable, Transport] = {}
         self._gcs_timer: asyncio.TimerHandle | None = None
+        self._gcs_faults = FaultLog()
         self.gcs_errors = 0
 
         self.ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
@@ -285,14 +306,25 @@ class Daemon:
     # ------------------------------------------------------------------ the MCU side
 
     def _on_serial_state(self, connected: bool) -> None:
-        if connected:
-            return
-        if self._hold_requested:
-            self._hold_over.set()
-        if self._stop.is_set():
-            logger.info("MCU serial link closed while stopping")
-            return
-        logger.warning("MCU serial link down; the link watchdog will report the silence")
+        """The serial device went away (USB unplugged: it is reopened by path as soon as it is
+        back) or came back; both are logged and told to the operator. While stopping, a lost
+        port ends the wait to answer a frame with HOLD (SITL's lockstep closes its pty)."""
+        device = self._config.serial.device
+        if not connected:
+            if self._hold_requested:
+                self._hold_over.set()
+            if self._stop.is_set():
+                logger.info("MCU serial %s closed while stopping", device)
+                return
+            self._open_failures_at_loss = self._serial.open_failures
+            logger.warning("MCU serial %s lost; reopening it when it returns (the link "
+                           "watchdog reports the silence meanwhile)", device)
+            self.autopilot.notify(StatusText(Severity.WARNING, "MCU serial lost, reconnecting"))
+        elif self._serial.opens > 1:
+            logger.warning("MCU serial %s back after %d failed opens (open number %d)", device,
+                           self._serial.open_failures - self._open_failures_at_loss,
+                           self._serial.opens)
+            self.autopilot.notify(StatusText(Severity.NOTICE, "MCU serial reconnected"))
 
     def _on_serial_data(self, data: bytes, now: float) -> None:
         try:
@@ -319,6 +351,9 @@ class Daemon:
                 elif isinstance(event, TickGap):
                     if event.got > event.expected:
                         self.perf.record_missed(event.got - event.expected)
+                    else:
+                        logger.warning("MCU restarted: tick %d after %d", event.got,
+                                       event.expected - 1)
                 elif isinstance(event, LinkRestored):
                     logger.info("MCU link restored")
                     self.autopilot.mcu_link_restored()
@@ -369,29 +404,21 @@ class Daemon:
 
     def data_received(self, channel: GcsChannel, data: bytes, now: float) -> None:
         """A bounded slice of a partner's bytes, from the inbox."""
-        try:
-            self.endpoint.receive_data(channel, data, self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station input from %s dropped", channel)
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station input",
+                               lambda: self.endpoint.receive_data(channel, data, now), None, now)
         self._pump_gcs()
 
     def _report_now(self) -> None:
         """Poll the endpoint now (the tick changed what ground stations are told of)."""
-        try:
-            self.endpoint.poll(self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station endpoint poll failed")
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station poll", lambda: self.endpoint.poll(now), None, now)
         self._pump_gcs()
 
     def _on_gcs_timer(self) -> None:
         self._gcs_timer = None
-        try:
-            self.endpoint.poll(self._clock.now())
-        except Exception:
-            self.gcs_errors += 1
-            logger.exception("ground-station endpoint poll failed")
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station poll", lambda: self.endpoint.poll(now), None, now)
         self._pump_gcs()
 
     def _pump_gcs(self) -> None:
@@ -402,6 +429,10 @@ class Daemon:
                 transport.send(channel, data)
         for now, raw in self.endpoint.tlog_records():
             self.tlog.append_message(now, raw)
+        self._gcs_faults.poll(self._clock.now())
+        for report in self.endpoint.fault_reports() + self._gcs_faults.drain():
+            self.gcs_errors += report.count
+            _log_fault(report)
         for event in self.endpoint.events():
             if isinstance(event, RebootRequested):
                 logger.info("reboot requested by a ground station")
@@ -451,12 +482,23 @@ class Daemon:
                         summary.max_latency_s * 1e3)
 
 
+def _log_fault(report: FaultReport) -> None:
+    """A ground-station fault: the first time with its traceback, then counts."""
+    if report.first:
+        logger.error("%s failed, input dropped (repeats are counted): %s", report.where,
+                     report.error, exc_info=report.exception)
+    else:
+        logger.error("%s failed %d more times (%d in all): %s", report.where, report.count,
+                     report.total, report.error)
+
+
 async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     """One boot: a log folder, the daemon, signal handlers for its lifetime."""
     loop = asyncio.get_running_loop()
     clock = LoopClock(loop)
     run_dir = make_run_dir(config.log_dir, clock.now() + clock.unix_offset_s)
-    handler = logging.FileHandler(run_dir / DAEMON_LOG_NAME)
+    handler = logging.handlers.RotatingFileHandler(
+        run_dir / DAEMON_LOG_NAME, maxBytes=DAEMON_LOG_MAX_BYTES, backupCount=DAEMON_LOG_BACKUPS)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     logging.getLogger().addHandler(handler)
     try:
@@ -487,7 +529,11 @@ async def run(config: Config) -> int:
 
     Returns:
         The process exit status: 0 after a clean stop, 1 after a failure of the control path.
+
+    Raises:
+        LocalLinkError: pymavlink was imported with MAV_IGNORE_CRC set (nothing has started).
     """
+    require_crc_check(ardupilotmega, reefglider_mcu)
     version, git_hash = software_version()
     identity = VehicleIdentity(system_id=config.system_id, component_id=AUTOPILOT_COMPONENT_ID,
                                sw_version=version, git_hash=git_hash)

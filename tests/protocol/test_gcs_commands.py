@@ -28,6 +28,7 @@ from autopilot.protocol.gcs.wire_extras import (
     MissionCountExt,
     MissionCurrentExt,
     ProtocolVersion,
+    TimesyncExt,
 )
 from tests.protocol.fakes import FakeGcs, Harness, extra_fields
 
@@ -180,10 +181,29 @@ def test_mission_start_and_set_mission_current() -> None:
     assert current["seq"] == 1 and current["total"] == 2
     assert current["mission_state"] == apm.MISSION_STATE_ACTIVE
     h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 5))
-    assert _ack(gcs).result == apm.MAV_RESULT_DENIED
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED  # out of range: common.xml says FAILED
     assert gcs.received("STATUSTEXT")[-1].text == "no item 5"
     h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, -1))
     assert _ack(gcs).result == ACCEPTED and h.vehicle.calls[-1] == ("mission_current", (1, False))
+
+
+def test_set_mission_current_out_of_range_fails_and_always_emits_mission_current() -> None:
+    """common.xml: out-of-range seq (an empty mission too) is MAV_RESULT_FAILED, not DENIED
+    (which is for invalid parameters); success emits MISSION_CURRENT even when unchanged."""
+    h, gcs = _harness()
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 0))
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED  # no mission at all
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 1.5))
+    assert _ack(gcs).result == apm.MAV_RESULT_DENIED  # not a sequence number: invalid param
+    item = MissionItem(0, 2, 112, 1, 1, 5.0, 0.0, 0.0, 0.0, 0, 0, 0.0)
+    h.vehicle.mission = (item, replace(item, seq=1, current=0))
+    h.run_until(h.now)
+    gcs.clear()
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 0))  # already current
+    assert _ack(gcs).result == ACCEPTED
+    assert [m.get_type() for m in gcs.inbox] == ["COMMAND_ACK", "MISSION_CURRENT"]
+    h.send(gcs, _long(gcs, apm.MAV_CMD_DO_SET_MISSION_CURRENT, 2))
+    assert _ack(gcs).result == apm.MAV_RESULT_FAILED
 
 
 def test_request_autopilot_version_capabilities_version_and_hash() -> None:
@@ -227,7 +247,7 @@ def test_protocol_version_crc_extra_matches_mavparse(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("cls", "name"), [
     (AvailableModes, "available_modes"), (CurrentMode, "current_mode"),
     (MissionAckExt, "mission_ack"), (MissionCountExt, "mission_count"),
-    (MissionCurrentExt, "mission_current"),
+    (MissionCurrentExt, "mission_current"), (TimesyncExt, "timesync"),
 ])
 def test_extra_layouts_extend_the_dialect_definitions(cls: type, name: str) -> None:
     known = getattr(mavall, f"MAVLink_{name}_message")
@@ -356,12 +376,31 @@ def test_preflight_calibration_ground_pressure_only() -> None:
     assert _ack(gcs).result == apm.MAV_RESULT_UNSUPPORTED
 
 
+def test_timesync_reply_goes_to_each_requester_by_its_ids() -> None:
+    """Found by a probe: TIMESYNC replies carried target 0/0 instead of the requester's ids."""
+    a, b = FakeGcs("qgc", system_id=255, component_id=190), FakeGcs("mavsdk", 245, 190)
+    h = Harness(a, b)
+    other = FakeGcs("qgc", system_id=200, component_id=1)  # a second component on qgc's link
+    h.send(a, a.mav.timesync_encode(0, 1))
+    h.send(b, b.mav.timesync_encode(0, 2))
+    h.send(other, other.mav.timesync_encode(0, 3))
+
+    def replies(gcs: FakeGcs) -> list[tuple[int, int, int]]:
+        decoded = [extra_fields(m, TimesyncExt) for m in gcs.received("TIMESYNC")]
+        return [(f["ts1"], f["target_system"], f["target_component"]) for f in decoded]
+
+    assert replies(a) == [(1, 255, 190), (3, 200, 1)]
+    assert replies(b) == [(2, 245, 190)]
+
+
 def test_timesync_and_ping_are_answered_and_system_time_accepted() -> None:
     h, gcs = _harness()
     h.now = 12.5
     h.send(gcs, gcs.mav.timesync_encode(0, 123_456_789))
     reply = gcs.received("TIMESYNC")[0]
     assert (reply.tc1, reply.ts1) == (12_500_000_000, 123_456_789)
+    fields = extra_fields(reply, TimesyncExt)
+    assert (fields["target_system"], fields["target_component"]) == (245, 190)  # not 0/0
     h.send(gcs, gcs.mav.timesync_encode(5, 6))  # a reply to someone: not answered
     assert len(gcs.received("TIMESYNC")) == 1
     h.send(gcs, gcs.mav.ping_encode(987_654, 42, 0, 0))
