@@ -269,6 +269,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     say = functools.partial(print, flush=True)
     try:
         if args.in_process:
+            # The vehicle's texts are printed as "vehicle: ..." lines; the endpoint's log
+            # records of them (the daemon's log file's) would say each twice.
+            logging.getLogger("autopilot").setLevel(logging.ERROR)
             return inprocess.run(config, say)
         return asyncio.run(run(config, say))
     except (VehicleFileError, OSError) as exc:

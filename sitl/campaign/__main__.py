@@ -1,0 +1,175 @@
+"""`reefglider-campaign` (also `python -m sitl.campaign`): run a scenario N times, or report on
+the results. docs/campaigns.md has the whole story; `--help` the options."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from sitl.campaign.execute import Executor, Row, execute, jobs
+from sitl.campaign.report import ResultsError, draw_figures, read_rows, summary_lines
+from sitl.campaign.scenario import ScenarioError, load_scenario
+
+EPILOG = """examples:
+  reefglider-campaign campaigns/depth_hold.toml -n 200 -o depth_hold.jsonl
+  reefglider-campaign campaigns/depth_hold.toml -n 200 -o depth_hold.jsonl --dask-local
+  reefglider-campaign campaigns/paper_depth_steps.toml -n 1000 -o steps.jsonl --scheduler tcp://cluster:8786
+  reefglider-campaign report depth_hold.jsonl          # the table, and depth_hold-*.png
+"""
+
+
+def _count(text: str) -> int:
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: the number of runs is a whole number >= 1")
+    return int(text)
+
+
+def _workers(text: str) -> int:
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: workers is a whole number >= 1")
+    return int(text)
+
+
+def run_parser() -> argparse.ArgumentParser:
+    """The command line of a campaign run."""
+    parser = argparse.ArgumentParser(
+        prog="reefglider-campaign", epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Fly a scenario N times in process over perturbed plants, seeded from "
+                    "numpy.random.SeedSequence(seed).spawn(N); one JSON row per run, then a "
+                    "summary. 'reefglider-campaign report RESULTS' reports on a results file.")
+    parser.add_argument("scenario", type=Path, help="the scenario file (TOML)")
+    parser.add_argument("-n", "--runs", type=_count, required=True, metavar="N",
+                        help="how many runs")
+    parser.add_argument("-o", "--output", type=Path, required=True, metavar="RESULTS.jsonl",
+                        help="the results file (JSON Lines, one row per run; replaced)")
+    parser.add_argument("--workers", type=_workers, metavar="K",
+                        help="local worker processes (default: one per core)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                       help="run on this Dask distributed scheduler's cluster")
+    where.add_argument("--dask-local", action="store_true",
+                       help="run on a Dask LocalCluster started here")
+    return parser
+
+
+def report_parser() -> argparse.ArgumentParser:
+    """The command line of `reefglider-campaign report`."""
+    parser = argparse.ArgumentParser(
+        prog="reefglider-campaign report",
+        description="Print a results file's summary and draw its histograms and a "
+                    "metric-against-perturbation scatter to PNG.")
+    parser.add_argument("results", type=Path, help="a results file (JSON Lines)")
+    parser.add_argument("--figures", type=Path, metavar="PREFIX",
+                        help="write PREFIX-histograms.png and PREFIX-scatter.png (default: "
+                             "next to the results, named after them)")
+    parser.add_argument("--metric", default="rms_depth_error_m",
+                        help="the metric of the scatter (default rms_depth_error_m)")
+    return parser
+
+
+def _progress(total: int) -> Any:
+    """A progress bar on a terminal (tqdm), else None."""
+    if not sys.stderr.isatty():
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, unit="run", file=sys.stderr)
+
+
+def run_campaign(argv: Sequence[str]) -> int:
+    parser = run_parser()
+    args = parser.parse_args(list(argv))
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
+        return 2
+    if not args.output.parent.resolve().is_dir():
+        parser.error(f"{args.output}: its directory {args.output.parent} does not exist")
+    executor = Executor(workers=args.workers, scheduler=args.scheduler,
+                        dask_local=args.dask_local)
+    runs = jobs(scenario, args.runs)
+    print(f"campaign {scenario.title!r}: {args.runs} runs of {args.scenario} "
+          f"({scenario.duration_s:g} s each) on a {executor.describe()}, seed {scenario.seed}, "
+          f"rows to {args.output}", flush=True)
+    rows: list[Row] = []
+    bar = _progress(args.runs)
+    started = time.perf_counter()
+    try:
+        with args.output.open("w", encoding="utf-8") as out:
+            def on_row(row: Row) -> None:
+                _write(out, row)
+                rows.append(row)
+                if bar is not None:
+                    bar.update(1)
+
+            execute(runs, executor, on_row)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print(f"reefglider-campaign: interrupted: {len(rows)} of {args.runs} rows kept in "
+              f"{args.output}", file=sys.stderr)
+        return 130
+    except ImportError as exc:
+        print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
+        return 2
+    wall_s = time.perf_counter() - started
+    if bar is not None:
+        bar.close()
+    for line in summary_lines(sorted(rows, key=lambda row: int(row["run"])), args.runs):
+        print(line)
+    print(f"wall time {wall_s:.1f} s, {len(rows) / wall_s:.2f} runs/s on a "
+          f"{executor.describe()}")
+    return 0 if all(row["status"] == "ok" for row in rows) else 1
+
+
+def _write(out: IO[str], row: Row) -> None:
+    out.write(json.dumps(row, allow_nan=False) + "\n")
+    out.flush()
+
+
+def report(argv: Sequence[str]) -> int:
+    args = report_parser().parse_args(list(argv))
+    try:
+        rows, notes = read_rows(args.results)
+    except ResultsError as exc:
+        print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
+        return 2
+    for note in notes:
+        print(note, file=sys.stderr)
+    if not rows:
+        print(f"reefglider-campaign: error: {args.results} holds no rows", file=sys.stderr)
+        return 2
+    for line in summary_lines(rows):
+        print(line)
+    prefix = args.figures or args.results.with_suffix("")
+    try:
+        written = draw_figures(rows, prefix, args.metric)
+    except ImportError:
+        print("reefglider-campaign: no figures: matplotlib is not installed (the plot extra)",
+              file=sys.stderr)
+        return 1
+    for path in written:
+        print(f"figure: {path}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run a campaign, or `report RESULTS`; the exit status (0 all runs finished, 1 some
+    failed, 2 bad input, 130 interrupted)."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    if arguments and arguments[0] == "report":
+        return report(arguments[1:])
+    return run_campaign(arguments)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

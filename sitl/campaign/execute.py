@@ -1,0 +1,245 @@
+"""A campaign's runs: their seeds, one run in process (`run_one`), and the executors.
+
+Run i's randomness comes from child i of `numpy.random.SeedSequence(scenario.seed).spawn(N)`,
+rebuilt in the worker from its entropy and spawn key: a generator on it draws the
+perturbations (in sitl.perturb.KEYS order), and its first 64-bit word is the plant's
+`--seed`. So a row depends only on the scenario and i, never on the executor, the worker or the
+order in which runs finish, and its `replay` command flies the same run alone.
+
+`run_one` never raises: a run that raises or passes its wall-clock limit comes back as a
+failed row with its seed and the traceback. `execute` hands the runs to a
+`ProcessPoolExecutor` (one worker per core unless told) or to a Dask distributed cluster (a
+scheduler's address, or a `LocalCluster`), and calls back with each row as it comes.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import logging
+import os
+import shlex
+import signal
+import tempfile
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sitl import perturb
+from sitl.campaign.metrics import TraceRecorder, compute_metrics
+from sitl.campaign.scenario import Scenario
+from sitl.headless import GcsActions
+from sitl.inprocess import InProcessRun
+from sitl.runner import RunnerConfig
+
+Row = dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    """One run of a campaign.
+
+    Attributes:
+        index: its number, 0..N-1.
+        entropy: the root SeedSequence's entropy (the scenario's seed).
+        spawn_key: this run's spawn key.
+        scenario: what it flies.
+    """
+
+    index: int
+    entropy: int
+    spawn_key: tuple[int, ...]
+    scenario: Scenario
+
+
+def jobs(scenario: Scenario, count: int) -> list[Job]:
+    """The campaign's N runs, seeded from SeedSequence(scenario.seed).spawn(count)."""
+    children = np.random.SeedSequence(scenario.seed).spawn(count)
+    return [Job(index, scenario.seed, tuple(int(k) for k in child.spawn_key), scenario)
+            for index, child in enumerate(children)]
+
+
+def draw(job: Job) -> tuple[int, dict[str, float]]:
+    """The run's plant seed and perturbation values."""
+    sequence = np.random.SeedSequence(job.entropy, spawn_key=job.spawn_key)
+    plant_seed = int(sequence.generate_state(1, np.uint64)[0])
+    rng = np.random.default_rng(sequence)
+    values = {key: distribution.draw(rng) for key, distribution in job.scenario.perturb.items()}
+    return plant_seed, values
+
+
+def replay_command(scenario: Scenario, plant_seed: int, values: dict[str, float]) -> str:
+    """The `reefglider-sitl` command that flies this run alone (in process; `--speedup max`
+    with an empty --data-dir flies the same run through the daemon)."""
+    argv = ["reefglider-sitl", "--in-process", "--seed", str(plant_seed), "--duration",
+            f"{scenario.duration_s:g}"]
+    if scenario.vehicle_file is not None:
+        argv += ["--vehicle", str(scenario.vehicle_file)]
+    if scenario.start_depth_m is not None:
+        argv += ["--start-depth", f"{scenario.start_depth_m!r}"]
+    if scenario.mission is not None:
+        argv += ["--mission", str(scenario.mission)]
+    else:
+        argv += ["--arm"]
+        if scenario.mode is not None:
+            argv += ["--mode", scenario.mode.name]
+    if scenario.target_depth_m is not None:
+        argv += ["--target-depth", f"{scenario.target_depth_m!r}"]
+    if scenario.target_attitude_deg is not None:
+        roll, pitch = scenario.target_attitude_deg
+        argv += [f"--target-attitude={roll!r},{pitch!r}"]
+    if values:
+        argv += ["--perturb", perturb.format_values(values)]
+    return shlex.join(argv)
+
+
+def _config(scenario: Scenario, plant_seed: int, values: dict[str, float],
+            data_dir: Path) -> RunnerConfig:
+    plant = perturb.plant_config(values)
+    mission = scenario.mission_items
+    actions = GcsActions(arm=mission is None, mode=scenario.mode,
+                         target_depth_m=scenario.target_depth_m,
+                         target_attitude_deg=scenario.target_attitude_deg, mission=mission,
+                         mission_file=scenario.mission)
+    return RunnerConfig(
+        speedup=None, seed=plant_seed, duration_s=scenario.duration_s,
+        vehicle_file=scenario.vehicle_file, water_density_kg_m3=plant.water_density_kg_m3,
+        start_depth_m=scenario.start_depth_m, actions=actions, data_dir=data_dir,
+        perturbation=plant.perturbation, current_ned_m_s=plant.current_ned_m_s)
+
+
+def run_one(job: Job) -> Row:
+    """Fly one run in process; its row (never raises)."""
+    logging.getLogger("autopilot").setLevel(logging.ERROR)  # the vehicle's texts: not wanted
+    scenario = job.scenario
+    seed: dict[str, Any] = {"entropy": job.entropy, "spawn_key": list(job.spawn_key)}
+    row: Row = {"run": job.index, "status": "failed", "seed": seed}
+    try:
+        plant_seed, values = draw(job)
+        seed["plant_seed"] = plant_seed
+        row["perturbation"] = values
+        row["replay"] = replay_command(scenario, plant_seed, values)
+        total = 0 if scenario.mission_items is None else len(scenario.mission_items)
+        recorder = TraceRecorder(total)
+        with tempfile.TemporaryDirectory(prefix="reefglider-campaign-") as empty:
+            result = InProcessRun(_config(scenario, plant_seed, values, Path(empty)),
+                                  lambda line: None, tick_log=False, observer=recorder,
+                                  wall_limit_s=scenario.timeout_s).run()
+        metrics = compute_metrics(recorder.trace(), scenario.bands)
+        metrics["mission_items_reached"] = result.items_reached if total else None
+        row["status"] = "ok"
+        row["end"] = result.reason.value if result.failure is None else result.failure
+        row["metrics"] = metrics
+    except Exception:  # a failed run is a row, and the campaign goes on
+        row["error"] = traceback.format_exc()
+    return row
+
+
+def _failed_row(job: Job, error: str) -> Row:
+    """A run whose worker died or whose task failed outside `run_one`."""
+    return {"run": job.index, "status": "failed",
+            "seed": {"entropy": job.entropy, "spawn_key": list(job.spawn_key)},
+            "error": error}
+
+
+def _ignore_sigint() -> None:
+    """In a pool worker: Ctrl-C is the parent's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@dataclass(frozen=True, slots=True)
+class Executor:
+    """Where the runs go.
+
+    Attributes:
+        workers: processes (None: one per core; with a scheduler: ignored).
+        scheduler: a Dask scheduler's address (tcp://HOST:8786), or None.
+        dask_local: start a Dask LocalCluster here.
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None
+    dask_local: bool = False
+
+    def describe(self) -> str:
+        """For the summary."""
+        if self.scheduler is not None:
+            return f"Dask cluster at {self.scheduler}"
+        if self.dask_local:
+            return f"Dask LocalCluster, {self.worker_count()} workers"
+        return f"process pool, {self.worker_count()} workers"
+
+    def worker_count(self) -> int:
+        """The local workers (one per core by default)."""
+        return self.workers or os.cpu_count() or 1
+
+
+def execute(runs: Iterable[Job], executor: Executor, on_row: Callable[[Row], None]) -> None:
+    """Run every job, calling on_row with each row as it finishes (in finishing order).
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C: the workers are stopped; the rows already passed on stay.
+        ImportError: a Dask executor without the `cluster` extra installed.
+    """
+    pending = list(runs)
+    if executor.scheduler is not None or executor.dask_local:
+        _execute_dask(pending, executor, on_row)
+    else:
+        _execute_pool(pending, executor, on_row)
+
+
+def _execute_pool(runs: list[Job], executor: Executor, on_row: Callable[[Row], None]) -> None:
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=executor.worker_count(),
+                                                  initializer=_ignore_sigint)
+    try:
+        futures = {pool.submit(run_one, job): job for job in runs}
+        for future in concurrent.futures.as_completed(futures):
+            try:
+                row = future.result()
+            except Exception as exc:  # the worker process died: BrokenProcessPool and kin
+                row = _failed_row(futures[future], f"{type(exc).__name__}: {exc}")
+            on_row(row)
+    except BaseException:
+        workers = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers:
+            process.terminate()  # running workers do not stop for a cancel
+        raise
+    pool.shutdown(wait=True)
+
+
+def _execute_dask(runs: list[Job], executor: Executor, on_row: Callable[[Row], None]) -> None:
+    try:
+        import distributed
+    except ImportError as exc:
+        raise ImportError("Dask executors need the cluster extra: pip install "
+                          "'reefglider-autopilot[cluster]' (distributed)") from exc
+    with contextlib.ExitStack() as stack:
+        if executor.scheduler is not None:
+            client = stack.enter_context(contextlib.closing(
+                distributed.Client(executor.scheduler)))
+        else:
+            cluster = stack.enter_context(contextlib.closing(distributed.LocalCluster(
+                n_workers=executor.worker_count(), threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR)))
+            client = stack.enter_context(contextlib.closing(distributed.Client(cluster)))
+        futures = {client.submit(run_one, job, pure=False): job for job in runs}
+        try:
+            for future in distributed.as_completed(list(futures)):
+                try:
+                    row = future.result()
+                except Exception as exc:  # a lost worker, a task Dask gave up on
+                    row = _failed_row(futures[future], f"{type(exc).__name__}: {exc}")
+                on_row(row)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+
+
+def rows_in_order(rows: Iterable[Row]) -> Iterator[Row]:
+    """Rows by run number (a results file is in finishing order)."""
+    return iter(sorted(rows, key=lambda row: int(row["run"])))

@@ -1,0 +1,234 @@
+"""A campaign's results: the summary (percentiles per metric, the worst runs with the command
+that replays each alone, the failed runs) and the figures (`reefglider-campaign report`).
+
+A results file is JSON Lines, one row per run in the order the runs finished (the `run` field
+is the run's number); `read_rows` reads it, a damaged line is reported and skipped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+Row = dict[str, Any]
+
+METRICS: tuple[tuple[str, str], ...] = (
+    ("settling_time_s", "s"),
+    ("overshoot_m", "m"),
+    ("rms_depth_error_m", "m"),
+    ("max_roll_error_deg", "deg"),
+    ("max_pitch_error_deg", "deg"),
+    ("piston_travel_mm", "mm"),
+    ("piston_moving_fraction", ""),
+    ("energy_j", "J"),
+    ("mission_time_s", "s"),
+    ("failsafe_events", ""),
+)
+WORST_OF = ("settling_time_s", "rms_depth_error_m", "overshoot_m", "max_roll_error_deg",
+            "max_pitch_error_deg")
+"""The metrics whose worst runs the summary names (larger is worse; an unsettled step is the
+worst settling of all)."""
+PERCENTILES = (5, 50, 95)
+WORST_COUNT = 3
+
+
+class ResultsError(ValueError):
+    """A results file that cannot be read at all."""
+
+
+def read_rows(path: Path) -> tuple[list[Row], list[str]]:
+    """The rows of a results file, by run number, and a note per line that was not a row.
+
+    Raises:
+        ResultsError: the file cannot be read.
+    """
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise ResultsError(f"{path}: cannot read it: {exc.strerror or exc}") from None
+    rows: list[Row] = []
+    notes: list[str] = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError as exc:
+            notes.append(f"{path}:{number}: skipped, not a JSON row ({exc.msg})")
+            continue
+        if not isinstance(row, dict) or not isinstance(row.get("run"), int):
+            notes.append(f"{path}:{number}: skipped, not a run's row")
+            continue
+        rows.append(row)
+    return sorted(rows, key=lambda row: int(row["run"])), notes
+
+
+def metric_values(rows: Iterable[Row], name: str) -> list[float]:
+    """The finite values of one metric over the runs that finished."""
+    values = []
+    for row in rows:
+        value = (row.get("metrics") or {}).get(name)
+        if isinstance(value, int | float) and not isinstance(value, bool) \
+                and math.isfinite(value):
+            values.append(float(value))
+    return values
+
+
+@dataclass(frozen=True, slots=True)
+class MetricSummary:
+    """One metric over the campaign.
+
+    Attributes:
+        name: the metric.
+        unit: its unit.
+        count: runs with a value.
+        missing: runs that finished without one (an unsettled step, no mission).
+        percentiles: (percentile, value) pairs.
+        mean, minimum, maximum: over the runs with a value.
+    """
+
+    name: str
+    unit: str
+    count: int
+    missing: int
+    percentiles: tuple[tuple[int, float], ...]
+    mean: float
+    minimum: float
+    maximum: float
+
+
+def summarise_metric(rows: Sequence[Row], name: str, unit: str) -> MetricSummary | None:
+    """None when no run has the metric at all."""
+    finished = [row for row in rows if row.get("status") == "ok"]
+    values = metric_values(finished, name)
+    missing = len(finished) - len(values)
+    if not values:
+        return None
+    array = np.asarray(values)
+    return MetricSummary(
+        name=name, unit=unit, count=len(values), missing=missing,
+        percentiles=tuple((p, float(np.percentile(array, p))) for p in PERCENTILES),
+        mean=float(np.mean(array)), minimum=float(np.min(array)), maximum=float(np.max(array)))
+
+
+def worst_runs(rows: Sequence[Row], name: str, count: int = WORST_COUNT) -> list[Row]:
+    """The runs with the largest value of a metric (for settling time, unsettled runs first)."""
+    finished = [row for row in rows if row.get("status") == "ok"]
+
+    def badness(row: Row) -> float:
+        metrics = row.get("metrics") or {}
+        value = metrics.get(name)
+        if name == "settling_time_s" and value is None and metrics.get("unsettled_steps"):
+            return math.inf
+        return float(value) if isinstance(value, int | float) else -math.inf
+
+    ranked = sorted(finished, key=lambda row: (-badness(row), int(row["run"])))
+    return [row for row in ranked if badness(row) > -math.inf][:count]
+
+
+def summary_lines(rows: Sequence[Row], total: int | None = None) -> list[str]:
+    """The summary as text: counts, a table of percentiles, the worst and the failed runs."""
+    finished = [row for row in rows if row.get("status") == "ok"]
+    failed = [row for row in rows if row.get("status") != "ok"]
+    expected = f" of {total}" if total is not None else ""
+    lines = [f"runs: {len(rows)}{expected} recorded, {len(finished)} finished, "
+             f"{len(failed)} failed"]
+    completion = [row["metrics"].get("mission_complete") for row in finished
+                  if row.get("metrics", {}).get("mission_complete") is not None]
+    if completion:
+        lines.append(f"missions completed: {sum(bool(c) for c in completion)} of "
+                     f"{len(completion)}")
+    failsafes = Counter(name for row in finished for name in row["metrics"].get("failsafes", []))
+    if failsafes:
+        lines.append("failsafes (runs): " + ", ".join(f"{name} {n}"
+                                                     for name, n in failsafes.most_common()))
+    header = f"{'metric':<26}{'n':>5}{'none':>6}" + "".join(f"{'p' + str(p):>11}"
+                                                          for p in PERCENTILES)
+    header += f"{'mean':>11}{'min':>11}{'max':>11}"
+    table = [header]
+    for name, unit in METRICS:
+        summary = summarise_metric(rows, name, unit)
+        if summary is None:
+            continue
+        label = f"{name} ({unit})" if unit else name
+        cells = "".join(f"{value:>11.4g}" for _, value in summary.percentiles)
+        table.append(f"{label:<26}{summary.count:>5}{summary.missing:>6}{cells}"
+                     f"{summary.mean:>11.4g}{summary.minimum:>11.4g}{summary.maximum:>11.4g}")
+    if len(table) > 1:
+        lines += table
+    for name in WORST_OF:
+        worst = worst_runs(rows, name)
+        if not worst:
+            continue
+        lines.append(f"worst {name}:")
+        for row in worst:
+            value = row["metrics"].get(name)
+            shown = "unsettled" if value is None else f"{value:.4g}"
+            lines.append(f"  run {row['run']}: {shown}: {row.get('replay', '')}")
+    for row in failed:
+        error = str(row.get("error", "")).strip().splitlines()
+        lines.append(f"failed run {row['run']}: {error[-1] if error else 'no error recorded'}")
+        if row.get("replay"):
+            lines.append(f"  replay: {row['replay']}")
+    return lines
+
+
+def draw_figures(rows: Sequence[Row], prefix: Path, metric: str) -> list[Path]:
+    """Histograms of every metric, and `metric` against each perturbation, as PNG files named
+    from prefix (PREFIX-histograms.png, PREFIX-scatter.png); returns the files written.
+
+    Raises:
+        ImportError: matplotlib is not installed (the plot extra).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written: list[Path] = []
+    shown = [(name, unit) for name, unit in METRICS if metric_values(rows, name)]
+    if shown:
+        columns = 3
+        grid = math.ceil(len(shown) / columns)
+        figure, axes = plt.subplots(grid, columns, figsize=(12, 3.2 * grid), squeeze=False)
+        for axis, (name, unit) in zip(axes.flat, shown, strict=False):
+            axis.hist(metric_values(rows, name), bins=30, color="tab:blue")
+            axis.set_xlabel(f"{name} ({unit})" if unit else name)
+            axis.set_ylabel("runs")
+        for axis in list(axes.flat)[len(shown):]:
+            axis.set_visible(False)
+        figure.suptitle(f"{len(rows)} runs")
+        figure.tight_layout()
+        path = prefix.with_name(prefix.name + "-histograms.png")
+        figure.savefig(path, dpi=90)
+        plt.close(figure)
+        written.append(path)
+    keys = sorted({key for row in rows for key in (row.get("perturbation") or {})})
+    pairs = [(row["perturbation"], (row.get("metrics") or {}).get(metric)) for row in rows
+             if row.get("status") == "ok" and row.get("perturbation")]
+    pairs = [(p, v) for p, v in pairs if isinstance(v, int | float) and math.isfinite(v)]
+    if keys and pairs:
+        columns = min(3, len(keys))
+        grid = math.ceil(len(keys) / columns)
+        figure, axes = plt.subplots(grid, columns, figsize=(4 * columns, 3.2 * grid),
+                                    squeeze=False)
+        for axis, key in zip(axes.flat, keys, strict=False):
+            axis.scatter([p.get(key, 0.0) for p, _ in pairs], [v for _, v in pairs], s=8)
+            axis.set_xlabel(key)
+            axis.set_ylabel(metric)
+        for axis in list(axes.flat)[len(keys):]:
+            axis.set_visible(False)
+        figure.suptitle(f"{metric} against each perturbation")
+        figure.tight_layout()
+        path = prefix.with_name(prefix.name + "-scatter.png")
+        figure.savefig(path, dpi=90)
+        plt.close(figure)
+        written.append(path)
+    return written

@@ -1,0 +1,126 @@
+"""Campaigns end to end: a small campaign through the process pool and a Dask LocalCluster
+gives the same rows, a failing or slow run is a failed row and the campaign goes on, Ctrl-C
+keeps the rows written, and `report` prints the table and draws the figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sitl.campaign.__main__ import main
+from sitl.campaign.execute import Executor, Row, draw, execute, jobs, run_one
+from sitl.campaign.scenario import load_scenario
+
+SMALL = """title = "small"
+seed = 11
+duration_s = 3
+timeout_s = 300
+mode = "ALT_HOLD"
+target_depth_m = 0.3
+
+[perturb]
+mass = { normal = [0.0, 1.0] }
+cob_x_mm = { uniform = [-2.0, 2.0] }
+drag = 10
+"""
+
+
+def _scenario(tmp_path: Path, text: str = SMALL) -> Path:
+    path = tmp_path / "small.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _rows(path: Path) -> list[Row]:
+    rows = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+    return sorted(rows, key=lambda row: row["run"])
+
+
+def test_seeds_come_from_the_spawned_sequence_and_draws_repeat(tmp_path: Path) -> None:
+    scenario = load_scenario(_scenario(tmp_path))
+    runs = jobs(scenario, 4)
+    assert [(job.entropy, job.spawn_key) for job in runs] == [(11, (i,)) for i in range(4)]
+    assert draw(runs[2]) == draw(jobs(scenario, 3)[2])  # a run does not depend on N
+    seeds = {draw(job)[0] for job in runs}
+    assert len(seeds) == 4
+
+
+def test_the_pool_and_a_dask_local_cluster_give_the_same_rows(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = _scenario(tmp_path)
+    pool, dask = tmp_path / "pool.jsonl", tmp_path / "dask.jsonl"
+    assert main([str(scenario), "-n", "3", "-o", str(pool), "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "runs: 3 of 3 recorded, 3 finished, 0 failed" in out
+    assert "runs/s on a process pool, 2 workers" in out
+    assert main([str(scenario), "-n", "3", "-o", str(dask), "--dask-local",
+                 "--workers", "1"]) == 0
+    assert "Dask LocalCluster, 1 workers" in capsys.readouterr().out
+    rows = _rows(pool)
+    assert rows == _rows(dask)  # whichever executor, whatever the finishing order
+    assert [row["run"] for row in rows] == [0, 1, 2]
+    for row in rows:
+        assert row["status"] == "ok"
+        assert row["seed"]["entropy"] == 11 and row["seed"]["spawn_key"] == [row["run"]]
+        assert set(row["perturbation"]) == {"mass", "cob_x_mm", "drag"}
+        assert row["metrics"]["piston_travel_mm"] > 0.0
+        assert f"--seed {row['seed']['plant_seed']} " in row["replay"]
+        assert "--perturb mass=" in row["replay"]
+
+
+def test_a_run_that_raises_or_times_out_is_a_failed_row_and_the_rest_go_on(
+        tmp_path: Path) -> None:
+    # mass ~ N(-150, 1) % is no plant at all: every draw is refused inside the run.
+    bad = load_scenario(_scenario(tmp_path, SMALL.replace("[0.0, 1.0]", "[-150.0, 1.0]")))
+    row = run_one(jobs(bad, 1)[0])
+    assert row["status"] == "failed" and "PerturbError" in row["error"]
+    assert row["seed"]["spawn_key"] == [0] and "plant_seed" in row["seed"]
+    slow = load_scenario(_scenario(tmp_path, SMALL.replace("timeout_s = 300",
+                                                           "timeout_s = 0.000001")))
+    row = run_one(jobs(slow, 1)[0])
+    assert row["status"] == "failed" and "RunTimeout" in row["error"]
+    mixed = [*jobs(bad, 1), *jobs(slow, 2)]
+    rows: list[Row] = []
+    execute(mixed, Executor(workers=1), rows.append)
+    assert len(rows) == 3 and all(r["status"] == "failed" for r in rows)
+
+
+def test_ctrl_c_stops_the_workers_and_keeps_what_was_written(tmp_path: Path) -> None:
+    scenario = load_scenario(_scenario(tmp_path, SMALL.replace("timeout_s = 300",
+                                                               "timeout_s = 0.000001")))
+    seen: list[Row] = []
+
+    def interrupt(row: Row) -> None:
+        seen.append(row)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        execute(jobs(scenario, 6), Executor(workers=1), interrupt)
+    assert len(seen) == 1
+
+
+def test_report_prints_the_table_and_draws_the_figures(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    results = tmp_path / "r.jsonl"
+    rows = [{"run": run, "status": "ok", "perturbation": {"mass": mass, "drag": 10.0},
+             "replay": f"reefglider-sitl --in-process --seed {run}",
+             "metrics": {"settling_time_s": 30.0 + run, "rms_depth_error_m": 0.01 * mass,
+                         "piston_travel_mm": 50.0, "failsafes": [], "failsafe_events": 0}}
+            for run, mass in ((0, 1.0), (1, 2.0), (2, 0.5))]
+    rows.append({"run": 3, "status": "failed", "seed": {"entropy": 1, "spawn_key": [3]},
+                 "error": "Traceback ...\nValueError: broken"})
+    results.write_text("".join(json.dumps(row) + "\n" for row in rows) + "not json\n",
+                       encoding="utf-8")
+    assert main(["report", str(results)]) == 0
+    captured = capsys.readouterr()
+    assert "runs: 4 recorded, 3 finished, 1 failed" in captured.out
+    assert "rms_depth_error_m (m)" in captured.out and "p50" in captured.out
+    assert "worst rms_depth_error_m:\n  run 1: 0.02: reefglider-sitl --in-process --seed 1" \
+        in captured.out
+    assert "failed run 3: ValueError: broken" in captured.out
+    assert "r.jsonl:5: skipped, not a JSON row" in captured.err
+    for name in ("r-histograms.png", "r-scatter.png"):
+        png = tmp_path / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
