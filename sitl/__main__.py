@@ -271,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.in_process:
             # The vehicle's texts are printed as "vehicle: ..." lines; the endpoint's log
             # records of them (the daemon's log file's) would say each twice.
-            logging.getLogger("autopilot").setLevel(logging.ERROR)
+            logging.getLogger("autopilot.protocol.gcs_endpoint").setLevel(logging.CRITICAL + 1)
             return inprocess.run(config, say)
         return asyncio.run(run(config, say))
     except (VehicleFileError, OSError) as exc:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from autopilot.core.state import CommandFlags, SensorFrame
+from autopilot.link_contract import CommandFlags, SensorFrame
 from sitl.faults import FaultyLine
 from sitl.hardware_faults import HardwareFaultPlan
 from sitl.mcu_emulator import McuEmulator

@@ -114,7 +114,9 @@ def _config(scenario: Scenario, plant_seed: int, values: dict[str, float],
 
 def run_one(job: Job) -> Row:
     """Fly one run in process; its row (never raises)."""
-    logging.getLogger("autopilot").setLevel(logging.ERROR)  # the vehicle's texts: not wanted
+    # The endpoint logs the vehicle's texts for the daemon's log file (PreArm: ... at CRITICAL);
+    # a campaign's row is its record, and errors come back in it as tracebacks.
+    logging.getLogger("autopilot").setLevel(logging.CRITICAL + 1)
     scenario = job.scenario
     seed: dict[str, Any] = {"entropy": job.entropy, "spawn_key": list(job.spawn_key)}
     row: Row = {"run": job.index, "status": "failed", "seed": seed}
