@@ -15,11 +15,19 @@ starts uncalibrated, and this measures the loop, not the pre-arm checks).
   /proc/PID/stat) and its RSS (first and last PM record, MB).
 - Lockstep: frame n+1 only after the command for frame n, as `--speedup max` runs. Printed: the
   real-time factor of plant plus daemon (plus the telemetry it sends meanwhile).
+- A yardstick that does not depend on the machine: the cost of one pymavlink encode plus one
+  parse of a sensor frame, measured in this process during the run (before and after the
+  real-time run; the smaller median of the two). The daemon's CPU per tick and its latencies
+  are printed also as multiples of it.
+
+`--profile FILE` runs the daemon under pyinstrument and writes its text profile to FILE when
+the daemon exits (the figures of such a run include the profiler's overhead).
 
 Usage:
     python bench/loop.py                 # 10 minutes real time, then 60 s of vehicle time lockstep
     python bench/loop.py --minutes 2
     python bench/loop.py --smoke         # a few seconds of each; for tests/bench/
+    python bench/loop.py --minutes 1 --profile daemon-profile.txt
 """
 
 from __future__ import annotations
@@ -49,6 +57,8 @@ from pymavlink import mavutil  # noqa: E402
 
 from autopilot.core.state import Mode  # noqa: E402
 from autopilot.model.vehicle import load_vehicle  # noqa: E402
+from autopilot.protocol.dialect import reefglider_mcu  # noqa: E402
+from autopilot.protocol.mcu_link import sensor_frame_to_message  # noqa: E402
 from sitl.mcu_emulator import McuEmulator  # noqa: E402
 from sitl.plant import PlantConfig  # noqa: E402
 from sitl.simulated_mcu import SimulatedMcu  # noqa: E402
@@ -176,12 +186,14 @@ class GroundStation(threading.Thread):
 class Daemon:
     """The daemon subprocess on `pty`, sending to `gcs_port`, with its files in `work`."""
 
-    def __init__(self, pty: Pty, gcs_port: int, work: Path) -> None:
+    def __init__(self, pty: Pty, gcs_port: int, work: Path, profile: Path | None) -> None:
         self.work = work
         self._out = (work / "daemon.out").open("wb")
         self.last_tick: dict[str, float] = {}
+        profiler = [] if profile is None else [
+            "-m", "pyinstrument", "--renderer", "text", "--outfile", str(profile.resolve())]
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "autopilot", "--serial", pty.path,
+            [sys.executable, *profiler, "-m", "autopilot", "--serial", pty.path,
              "--gcs", f"udpout:127.0.0.1:{gcs_port}", "--data-dir", str(work / "data"),
              "--log-dir", str(work / "logs")],
             cwd=ROOT, stdout=self._out, stderr=subprocess.STDOUT)
@@ -268,11 +280,26 @@ class Mcu:
         self.sim.advance()
 
 
-def _start(work: Path) -> tuple[Pty, GroundStation, Daemon, Mcu]:
+def codec_unit_s(frames: int = 2000) -> float:
+    """One pymavlink encode plus one parse of a sensor frame (s), the median of 5 batches."""
+    sim = SimulatedMcu(load_vehicle(), PlantConfig(), seed=2)
+    message = sensor_frame_to_message(sim.sensor_frame())
+    sender = reefglider_mcu.MAVLink(None, srcSystem=1, srcComponent=158)
+    receiver = reefglider_mcu.MAVLink(None, srcSystem=1, srcComponent=1)
+    batches = []
+    for _ in range(5):
+        start = time.process_time()
+        for _ in range(frames):
+            receiver.parse_buffer(message.pack(sender))
+        batches.append((time.process_time() - start) / frames)
+    return float(np.median(batches))
+
+
+def _start(work: Path, profile: Path | None = None) -> tuple[Pty, GroundStation, Daemon, Mcu]:
     pty = Pty.open()
     gcs = GroundStation()
     gcs.start()
-    daemon = Daemon(pty, gcs.port, work)
+    daemon = Daemon(pty, gcs.port, work, profile)
     mcu = Mcu(pty)
     deadline = time.monotonic() + START_TIMEOUT_S
     while not gcs.heartbeat.is_set():  # frames at 50 Hz until the daemon is up and talking
@@ -289,9 +316,10 @@ def _ms(values: list[float], fraction: float) -> float:
     return float(np.quantile(np.asarray(values), fraction)) * 1e3
 
 
-def realtime(minutes: float, work: Path) -> None:
+def realtime(minutes: float, work: Path, profile: Path | None) -> None:
     """One real-time run of `minutes`, flown from a ground station."""
-    pty, gcs, daemon, mcu = _start(work)
+    unit_s = codec_unit_s()
+    pty, gcs, daemon, mcu = _start(work, profile)
     fly = threading.Thread(target=gcs.fly, daemon=True)
     fly.start()
     mcu.round_trips_s.clear()
@@ -308,9 +336,11 @@ def realtime(minutes: float, work: Path) -> None:
         if wait_s > 0:
             time.sleep(wait_s)  # the MCU's 50 Hz schedule (deadline += period)
         mcu.step()
-    cpu_pct = 100.0 * (daemon.cpu_s() - cpu_start_s) / (time.monotonic() - wall_start_s)
+    cpu_s = daemon.cpu_s() - cpu_start_s
+    cpu_pct = 100.0 * cpu_s / (time.monotonic() - wall_start_s)
     preempted = daemon.preemptions() - preempted_before
     load_1min = os.getloadavg()[0]
+    unit_s = min(unit_s, codec_unit_s())
     fly.join(timeout=5.0)
     depth_m = mcu.sim.state.depth_m
     records = daemon.stop(mcu)
@@ -330,6 +360,12 @@ def realtime(minutes: float, work: Path) -> None:
           f"{pms[-1]['rss_mb']:.1f} MB last")
     print(f"  machine: load average {load_1min:.2f} on {os.cpu_count()} cores; the daemon was "
           f"preempted {preempted} times")
+    per_tick_s = cpu_s / max(ticks, 1)
+    print(f"  yardstick: one pymavlink encode + parse of a sensor frame {unit_s * 1e6:.1f} us "
+          f"(this process); daemon CPU per tick {per_tick_s * 1e6:.0f} us = "
+          f"{per_tick_s / unit_s:.1f} x; latency p50 {run['p50_latency_s'] / unit_s:.1f} x, "
+          f"p99 {run['p99_latency_s'] / unit_s:.1f} x; the 5 % CPU budget (1 ms a tick) is "
+          f"{0.001 / unit_s:.1f} x and the 2 ms p99 budget {0.002 / unit_s:.1f} x")
     print(f"  last tick: {daemon.describe_last_tick()}; vehicle said: {gcs.texts[-4:]}")
 
 
@@ -364,12 +400,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lockstep-s", type=float, default=60.0,
                         help="vehicle seconds of the lockstep run")
     parser.add_argument("--smoke", action="store_true", help="5 s real time, 10 s lockstep")
+    parser.add_argument("--profile", type=Path, metavar="FILE",
+                        help="run the real-time run's daemon under pyinstrument; its profile "
+                             "to FILE")
     args = parser.parse_args(argv)
     minutes, lockstep_s = (5.0 / 60.0, 10.0) if args.smoke else (args.minutes, args.lockstep_s)
     with tempfile.TemporaryDirectory(prefix="reefglider-bench-") as tmp:
         (Path(tmp) / "rt").mkdir()
         (Path(tmp) / "ls").mkdir()
-        realtime(minutes, Path(tmp) / "rt")
+        realtime(minutes, Path(tmp) / "rt", args.profile)
         lockstep(lockstep_s, Path(tmp) / "ls")
     return 0
 

@@ -10,6 +10,7 @@ so there is no copy to keep fresh.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, fields
 
 from autopilot.core.control import ControlOutput, FloatArray, PidTerms
@@ -113,8 +114,13 @@ class TickRecord:
         return tuple(f.name for f in fields(cls))
 
     def row(self) -> tuple[float | int, ...]:
-        """Field values in `columns()` order."""
-        return tuple(getattr(self, name) for name in self.columns())
+        """Field values in `columns()` order (one C-level attrgetter call: this runs every
+        tick, and looking the fields up each time cost more than the rest of the record)."""
+        values: tuple[float | int, ...] = _ROW_OF(self)
+        return values
+
+
+_ROW_OF = operator.attrgetter(*TickRecord.columns())
 
 
 @dataclass(frozen=True, slots=True)

@@ -242,8 +242,9 @@ def _box_qp(hessian: FloatArray, linear: FloatArray, lower: FloatArray,
         target = u.copy()
         if free.any():
             fixed = ~free
-            rhs = linear[free] - hessian[np.ix_(free, fixed)] @ u[fixed]
-            target[free] = np.linalg.solve(hessian[np.ix_(free, free)], rhs)
+            rows = hessian[free]  # boolean indexing: the same submatrices as np.ix_, cheaper
+            rhs = linear[free] - rows[:, fixed] @ u[fixed]
+            target[free] = np.linalg.solve(rows[:, free], rhs)
         below = free & (target < lower)
         above = free & (target > upper)
         if not (below.any() or above.any()):

@@ -17,7 +17,9 @@ whose target is at least one band away from where the channel was when it began.
 - overshoot_m: the largest excursion past a depth step's target, in the step's direction.
 - rms_depth_error_m: RMS depth error over every segment's hold (over its second half when it
   never settled).
-- max_roll_error_deg, max_pitch_error_deg: the largest |error| over the holds, likewise.
+- max_roll_error_deg, max_pitch_error_deg: the largest |error| over the second half of every
+  segment (the steady state: a hold begins at the band's edge, so its maximum would be the
+  band).
 - piston_travel_mm, piston_moving_fraction, energy_j: the four motors' total travel, the
   fraction of the run each ran on average, their electrical energy.
 - mission_complete, mission_time_s: MISSION_CURRENT went past the last item; from the first
@@ -212,7 +214,9 @@ def compute_metrics(trace: Trace, bands: Bands = Bands()) -> dict[str, Metric]:
     band_rad = math.radians(bands.angle_deg)
     for name, value, target in (("roll", trace.roll_rad, trace.target_roll_rad),
                                 ("pitch", trace.pitch_rad, trace.target_pitch_rad)):
-        errors = _hold_errors(value, target, band_rad)
+        halves = [((s.start + s.end) // 2, s.end) for s in _segments(value, target, band_rad)]
+        errors = (np.concatenate([value[a:b] - target[a:b] for a, b in halves]) if halves
+                  else np.zeros(0))
         metrics[f"max_{name}_error_deg"] = (math.degrees(float(np.max(np.abs(errors))))
                                             if len(errors) else None)
     travel = float(trace.travel_mm[-1] - trace.travel_mm[0]) if len(t) else 0.0

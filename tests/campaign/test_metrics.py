@@ -65,10 +65,9 @@ def test_roll_error_failsafes_and_the_mission() -> None:
         target_pitch_rad=np.zeros(count), mode=mode, mission_seq=seq, failsafe_bits=bits,
         travel_mm=np.zeros(count), moving_s=np.zeros(count), energy_j=np.zeros(count),
         mission_total=3))
-    error = np.degrees(roll - roll_target)
-    settled = np.nonzero(np.abs(error) > 2.0)[0][-1] + 1  # the 10 deg step's hold starts here
-    assert metrics["max_roll_error_deg"] == pytest.approx(np.max(np.abs(error[settled:])))
-    assert 1.5 <= metrics["max_roll_error_deg"] <= 2.0
+    # The 10 deg step's segment runs from 4 s to the end; its second half's largest error is
+    # the late 1.5 deg (less the 0.003 deg the exponential has left by then).
+    assert metrics["max_roll_error_deg"] == pytest.approx(1.5, abs=0.01)
     assert metrics["settling_time_s"] is None and metrics["rms_depth_error_m"] is None
     assert metrics["failsafes"] == ["LEAK"] and metrics["failsafe_events"] == 2
     assert metrics["mission_complete"] is True
