@@ -72,7 +72,7 @@ def run_once(folder: Path, in_process: bool, scenario: Scenario, seed: int) -> R
     match = FACTOR.search(done.stdout)
     if done.returncode != 0 or match is None:
         raise RuntimeError(f"{' '.join(argv)} failed ({done.returncode}):\n{out}")
-    (ticklog,) = sorted((folder / "logs").rglob("ticks.rgl"))
+    (ticklog,) = sorted((folder / "logs").rglob("log.bin"))
     return Run(factor=float(match.group(3)), wall_s=float(match.group(2)),
                ticks=int(match.group(1)),
                files=((folder / "t.csv").read_bytes(), ticklog.read_bytes()))

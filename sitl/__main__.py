@@ -14,10 +14,13 @@ from pathlib import Path
 
 from autopilot.core.state import Mode
 from autopilot.errors import VehicleFileError
+from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl import inprocess, perturb
+from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
+from sitl.firmware_mcu import FirmwareError
 from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
 from sitl.plant import PlantConfig
@@ -26,11 +29,10 @@ from sitl.runner import (
     DEFAULT_GCS_URL,
     DEFAULT_LOG_DIR,
     DaemonChoice,
+    McuChoice,
     RunnerConfig,
     run,
 )
-
-WATER_DENSITY_KG_M3 = {"fresh": 997.0, "salt": 1025.0}
 
 EPILOG = """examples:
   reefglider-sitl                                   floating at the surface, real time, Ctrl-C stops
@@ -40,6 +42,8 @@ EPILOG = """examples:
   reefglider-sitl --mission missions/depth_hold.toml --in-process --perturb mass=5,cob_x_mm=3
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
+  reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
+                                                    the real firmware core as the MCU
 """
 
 
@@ -84,13 +88,10 @@ def _probability(text: str) -> float:
 
 
 def _water(text: str) -> float:
-    if text in WATER_DENSITY_KG_M3:
-        return WATER_DENSITY_KG_M3[text]
-    value = _number(text)
-    if not 900.0 <= value <= 1100.0:
-        raise argparse.ArgumentTypeError(f"{text!r}: use fresh, salt, or a density in "
-                                         "900..1100 kg/m^3")
-    return value
+    try:
+        return parse_water_density(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -170,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="starting depth in m (default: floating at the surface)")
     run.add_argument("--truth", type=Path, metavar="FILE",
                      help="write the ground truth, one CSV row per 20 ms tick")
+    run.add_argument("--mcu", type=McuChoice, choices=list(McuChoice), default=McuChoice.EMULATOR,
+                     metavar="emulator|firmware",
+                     help="the microcontroller: the Python emulator (default), or the real "
+                          "firmware core built for Linux (firmware/, built on first use)")
     who = parser.add_mutually_exclusive_group()
     who.add_argument("--no-autopilot", action="store_true",
                      help="start no daemon: print the pty path and wait for one started by hand")
@@ -242,7 +247,7 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
     if args.water is not None and "water_density_kg_m3" in values:
         raise ValueError("give the water's density once: --water or --perturb "
                          "water_density_kg_m3")
-    base = PlantConfig(water_density_kg_m3=WATER_DENSITY_KG_M3["fresh"] if args.water is None
+    base = PlantConfig(water_density_kg_m3=FRESH_WATER_KG_M3 if args.water is None
                        else args.water)
     plant = perturb.plant_config(values, base)
     return RunnerConfig(
@@ -254,7 +259,8 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         hardware=tuple(args.fault),
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
-        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions)
+        data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
+        mcu=args.mcu)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -274,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             logging.getLogger("autopilot.protocol.gcs_endpoint").setLevel(logging.CRITICAL + 1)
             return inprocess.run(config, say)
         return asyncio.run(run(config, say))
-    except (VehicleFileError, OSError) as exc:
+    except (VehicleFileError, OSError, FirmwareError) as exc:
         print(f"reefglider-sitl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

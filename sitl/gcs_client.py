@@ -32,6 +32,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.protocol.mavlink_codec import MavlinkCodec
+from gcs_scripts.link import enum_name
 from gcs_scripts.mission_files import Item
 
 GCS_SYSTEM_ID = 255
@@ -328,7 +329,7 @@ class GcsClient(GroundStation):
         """
         self.send_command(command, params)
         if not await self._until(lambda: command in self.acks, timeout_s):
-            raise GcsTimeout(f"no COMMAND_ACK for {command_name(command)} within "
+            raise GcsTimeout(f"no COMMAND_ACK for {enum_name('MAV_CMD', command)} within "
                              f"{timeout_s:g} s")
         return self.acks.pop(command)
 
@@ -371,12 +372,6 @@ class GcsClient(GroundStation):
 
 def _answered_since(upload: MissionUpload, answers: int) -> bool:
     return upload.answers != answers
-
-
-def command_name(command: int) -> str:
-    """MAV_CMD_... for a command id."""
-    entry = mavlink.enums["MAV_CMD"].get(command)
-    return entry.name if entry is not None else f"MAV_CMD({command})"
 
 
 _HANDLERS: dict[str, Callable[[GroundStation, Any], None]] = {

@@ -47,12 +47,14 @@ from autopilot.protocol.mcu_link import (
     McuLink,
     SensorFrameReceived,
 )
-from autopilot.runtime.daemon import load_core
-from autopilot.runtime.logs import TICKLOG_NAME, TickLog, make_run_dir
+from autopilot.runtime.daemon import load_core, software_version
+from autopilot.runtime.dataflash import Build, TickLayout, record_columns
+from autopilot.runtime.logs import BINLOG_NAME, BinLog, make_run_dir
 from autopilot.runtime.storage import DataStore
+from gcs_scripts.link import enum_name
 from gcs_scripts.mission_files import Item
 from sitl.faults import FaultyLine
-from sitl.gcs_client import GcsTimeout, GroundStation, command_name
+from sitl.gcs_client import GcsTimeout, GroundStation
 from sitl.hardware_faults import HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, MissionWatch, fly
 from sitl.mcu_emulator import McuEmulator
@@ -75,8 +77,6 @@ from sitl.truth import TruthWriter
 
 GCS_CHANNEL = "headless"
 """The in-process ground station's channel name at the endpoint."""
-DRAIN_EVERY_TICKS = 50
-"""The endpoint is polled at least this often (its STATUSTEXT queue drained, HEARTBEATs)."""
 
 WALL_CHECK_EVERY_TICKS = 50
 """How often the wall-clock limit is checked (ticks)."""
@@ -101,12 +101,16 @@ class InProcessGcs(GroundStation):
         endpoint: the vehicle's endpoint.
         vehicle_system_id: the vehicle's MAVLink system id.
         on_text: called with (severity, text) for every STATUSTEXT from the vehicle.
+        messages_pending: whether the core has a message queued (after each frame delivered,
+            the endpoint is then polled, as the daemon does after ground-station input).
     """
 
     def __init__(self, endpoint: GcsEndpoint, vehicle_system_id: int,
-                 on_text: Callable[[int, str], None]) -> None:
+                 on_text: Callable[[int, str], None],
+                 messages_pending: Callable[[], bool]) -> None:
         super().__init__(vehicle_system_id, on_text)
         self._endpoint = endpoint
+        self._messages_pending = messages_pending
         self._outbox: list[bytes] = []
         self.now = 0.0
         endpoint.add_channel(GCS_CHANNEL)
@@ -122,6 +126,8 @@ class InProcessGcs(GroundStation):
             outgoing, self._outbox = self._outbox, []
             for frame in outgoing:
                 endpoint.receive_data(GCS_CHANNEL, frame, self.now)
+                if self._messages_pending():
+                    endpoint.poll(self.now)
             incoming = endpoint.data_to_send()
             for _, frame in incoming:
                 self.receive(frame)
@@ -135,7 +141,7 @@ class InProcessGcs(GroundStation):
         self.send_command(command, params)
         self.exchange()
         if command not in self.acks:
-            raise GcsTimeout(f"no COMMAND_ACK for {command_name(command)}")
+            raise GcsTimeout(f"no COMMAND_ACK for {enum_name('MAV_CMD', command)}")
         return self.acks.pop(command)
 
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
@@ -230,7 +236,7 @@ class InProcessRun:
     Args:
         config: the run (lockstep only: config.speedup must be None, the daemon SPAWN).
         say: prints one line for the operator.
-        tick_log: write the daemon's per-tick log under config.log_dir.
+        tick_log: write the daemon's per-tick log (`log.bin`) under config.log_dir.
         observer: called for every recorded tick (campaign metrics).
         wall_limit_s: raise RunTimeout when the loop has run this long (wall-clock s).
 
@@ -260,6 +266,8 @@ class InProcessRun:
         self._clock = _ScriptClock()
         self._watch: MissionWatch | None = None
         self._last_text = ""
+        self._ticklog: BinLog | None = None
+        self._identity: VehicleIdentity | None = None
 
     def _stop(self, reason: StopReason, failure: str | None = None) -> None:
         if self._reason is None:
@@ -283,11 +291,17 @@ class InProcessRun:
         self._banner()
         truth_file = None if config.truth_file is None else config.truth_file.open(
             "w", encoding="utf-8", newline="")
+        version, git_hash = software_version()
+        self._identity = VehicleIdentity(system_id=config.system_id,
+                                         component_id=AUTOPILOT_COMPONENT_ID,
+                                         sw_version=version, git_hash=git_hash)
         ticklog = None
         if self._tick_log:
             run_dir = make_run_dir(config.log_dir, time.time())
-            ticklog = TickLog(run_dir / TICKLOG_NAME, TickRecord.columns())
-            ticklog.open()
+            ticklog = BinLog(run_dir / BINLOG_NAME, TickLayout(record_columns(TickRecord)),
+                             Build(version, git_hash))
+            ticklog.open_with(autopilot.params.values(), _param_default(autopilot))
+        self._ticklog = ticklog
         try:
             sim = Simulation(mcu, McuEmulator(system_id=config.system_id), line,
                              None if truth_file is None else TruthWriter(truth_file),
@@ -327,11 +341,10 @@ class InProcessRun:
         config = self._config
         if not config.actions.any:
             return None, None
-        identity = VehicleIdentity(system_id=config.system_id,
-                                   component_id=AUTOPILOT_COMPONENT_ID, sw_version=(0, 0, 0),
-                                   git_hash="")
-        endpoint = GcsEndpoint(autopilot, identity, 0.0)
-        gcs = InProcessGcs(endpoint, config.system_id, self._vehicle_text)
+        assert self._identity is not None, "run() sets the identity first"
+        endpoint = GcsEndpoint(autopilot, self._identity, 0.0, model=autopilot.vehicle)
+        gcs = InProcessGcs(endpoint, config.system_id, self._vehicle_text,
+                           lambda: autopilot.messages_pending)
         self._endpoint = endpoint
 
         async def script() -> None:
@@ -342,7 +355,7 @@ class InProcessRun:
         return gcs, _Script(script())
 
     def _loop(self, sim: Simulation, autopilot: Autopilot, gcs: InProcessGcs | None,
-              script: _Script | None, ticklog: TickLog | None) -> None:
+              script: _Script | None, ticklog: BinLog | None) -> None:
         config = self._config
         last_tick = config.duration_ticks
         link = McuLink(timeout_s=SITL_MCU_TIMEOUT_S, system_id=config.system_id)
@@ -351,6 +364,8 @@ class InProcessRun:
         endpoint = self._endpoint
         deadline = (None if self._wall_limit_s is None
                     else time.perf_counter() + self._wall_limit_s)
+        params_version = autopilot.params.version()
+        param_default = _param_default(autopilot)
         while True:
             now = sim.t_s
             if deadline is not None and sim.tick % WALL_CHECK_EVERY_TICKS == 0 \
@@ -364,16 +379,19 @@ class InProcessRun:
                     record = result.record
                     reported = (record.mode, record.armed, record.mission_seq)
                     if endpoint is not None and gcs is not None and (
-                            reported != self._reported or record.tick % DRAIN_EVERY_TICKS == 0):
+                            reported != self._reported or autopilot.messages_pending):
                         self._reported = reported
                         endpoint.poll(now)
                         gcs.now = now
-                        gcs.exchange()
+                        self._exchange(gcs)
                     link.send_command(result.command)
                     emulator.receive_data(link.data_to_send(), now)
                     self._record = record
                     if ticklog is not None:
                         ticklog.append_row(record.row())
+                        if autopilot.params.version() != params_version:
+                            params_version = autopilot.params.version()
+                            ticklog.append_params(autopilot.params.values(), param_default)
                 elif isinstance(event, LinkRestored):
                     autopilot.mcu_link_restored()
             if gcs is not None and self._watch is not None:
@@ -396,15 +414,28 @@ class InProcessRun:
                 gcs.now = now
                 try:
                     script.run_due(now)
+                    self._log_texts()
                 except ActionRefused as exc:
                     self._stop(StopReason.FAILED, str(exc))
                 if (sim.tick + 1) % GCS_HEARTBEAT_EVERY_TICKS == 0:
                     gcs.send_heartbeat()
-                    gcs.exchange()
+                    self._exchange(gcs)
                 if self._reason is not None:
                     sim.stop_recording()
                     return
             sim.advance()
+
+    def _exchange(self, gcs: InProcessGcs) -> None:
+        """The ground station's exchange with the endpoint, then its texts to the tick log."""
+        gcs.exchange()
+        self._log_texts()
+
+    def _log_texts(self) -> None:
+        """The texts the vehicle sent, to the tick log, as the daemon does each time it pumps
+        its endpoint (between ticks, or before the row of a tick that changed the mode)."""
+        if self._ticklog is not None and self._endpoint is not None:
+            for text in self._endpoint.texts_sent():
+                self._ticklog.append_text(text.text)
 
     def _banner(self) -> None:
         config = self._config
@@ -429,6 +460,13 @@ class InProcessRun:
         if text != self._last_text:
             self._say(f"vehicle: {text}")
         self._last_text = text
+
+
+def _param_default(autopilot: Autopilot) -> Callable[[str], float]:
+    """A parameter's default, as the daemon gives it to the tick log."""
+    def default(name: str) -> float:
+        return autopilot.params.spec(name).default
+    return default
 
 
 def run(config: RunnerConfig, say: Callable[[str], None]) -> int:

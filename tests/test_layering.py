@@ -41,7 +41,7 @@ PROJECT_PACKAGES = ("autopilot", "sitl", "gcs_scripts")
 # tick log; the campaigns built on it read the core's tick records.
 INPROCESS_MODULES = ("sitl/inprocess.py", "sitl/campaign/")
 INPROCESS_IMPORTS = ("autopilot.core", "autopilot.runtime.daemon", "autopilot.runtime.logs",
-                     "autopilot.runtime.storage")
+                     "autopilot.runtime.dataflash", "autopilot.runtime.storage")
 
 
 def _imports(path: Path) -> list[str]:

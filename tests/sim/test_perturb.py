@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.core.state import CommandFlags
+from autopilot.link_contract import CommandFlags
 from sitl import perturb
 from sitl.__main__ import build_parser, config_from_args
 from sitl.plant import Perturbation, Plant, PlantConfig

@@ -27,7 +27,7 @@ hold_s = 3
 
 def _files(folder: Path) -> tuple[bytes, bytes]:
     """The truth file and the (one) tick log of a run made in folder."""
-    (ticklog,) = sorted((folder / "logs").rglob("ticks.rgl"))
+    (ticklog,) = sorted((folder / "logs").rglob("log.bin"))
     return (folder / "t.csv").read_bytes(), ticklog.read_bytes()
 
 
