@@ -1,8 +1,10 @@
 """Regenerate the MCU link dialect from autopilot/protocol/dialect/reefglider_mcu.xml.
 
-The XML includes common.xml. mavgen resolves includes next to the including file, so the
-script puts the dialect XML beside the common.xml (and what it includes) of the installed
-pymavlink in a temporary directory and runs pymavlink's mavgen there, MAVLink 2 only.
+The XML includes minimal.xml (HEARTBEAT and the MAV_* enums the link uses: all of common.xml
+made the generated module 1.8 MB, compiled again at every start where no byte-code cache is
+written). mavgen resolves includes next to the including file, so the script puts the dialect
+XML beside the pymavlink definitions it may include in a temporary directory and runs
+pymavlink's mavgen there, MAVLink 2 only.
 
 Usage:
     python scripts/gen_mcu_dialect.py                # rewrite the committed Python module

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import functools
 import logging
 import math
 import sys
@@ -16,12 +17,14 @@ from autopilot.errors import VehicleFileError
 from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
+from sitl import inprocess, perturb
 from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
 from sitl.firmware_mcu import FirmwareError
 from sitl.fix_sources import SOURCES
 from sitl.hardware_faults import HardwareFault, parse_fault
 from sitl.headless import GcsActions
+from sitl.plant import PlantConfig
 from sitl.runner import (
     DEFAULT_DATA_DIR,
     DEFAULT_GCS_URL,
@@ -36,6 +39,8 @@ EPILOG = """examples:
   reefglider-sitl                                   floating at the surface, real time, Ctrl-C stops
   reefglider-sitl --speedup max --duration 300 --arm --mode ALT_HOLD --target-depth 0.5
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
+  reefglider-sitl --mission missions/depth_hold.toml --in-process --truth t.csv
+  reefglider-sitl --mission missions/depth_hold.toml --in-process --perturb mass=5,cob_x_mm=3
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
   reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
@@ -110,6 +115,13 @@ def _attitude(text: str) -> tuple[float, float]:
     return roll, pitch
 
 
+def _perturbation(text: str) -> dict[str, float]:
+    try:
+        return perturb.parse(text)
+    except perturb.PerturbError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _fault(text: str) -> HardwareFault:
     try:
         return parse_fault(text)
@@ -147,16 +159,24 @@ def build_parser() -> argparse.ArgumentParser:
         description="ReefGlider in software: the plant and MCU emulator on a pseudo-terminal, "
                     "with the autopilot daemon on its other end.")
     run = parser.add_argument_group("the simulation")
-    run.add_argument("--speedup", type=_speedup, default=1.0, metavar="X|max",
+    run.add_argument("--speedup", type=_speedup, default=argparse.SUPPRESS, metavar="X|max",
                      help="real time times X (default 1); max: lockstep, as fast as the daemon "
                           "answers")
+    run.add_argument("--in-process", action="store_true",
+                     help="lockstep in this process: the daemon's objects driven by a plain "
+                          "loop, no pty, socket or daemon process (the same truth file and tick "
+                          "log as --speedup max, faster)")
     run.add_argument("--seed", type=int, default=0, help="seed of all noise (default 0)")
     run.add_argument("--duration", type=_positive, metavar="S",
                      help="simulated seconds to run, then exit 0 (default: until Ctrl-C)")
     run.add_argument("--vehicle", type=Path, metavar="FILE",
                      help="vehicle TOML (default: the packaged reefglider.toml)")
-    run.add_argument("--water", type=_water, default=FRESH_WATER_KG_M3, metavar="fresh|salt|KG_M3",
+    run.add_argument("--water", type=_water, metavar="fresh|salt|KG_M3",
                      help="water density: fresh 997, salt 1025, or kg/m^3 (default fresh)")
+    run.add_argument("--perturb", type=_perturbation, metavar="KEY=VALUE,...",
+                     help="a plant that differs from the vehicle model, e.g. "
+                          "mass=5,volume=-1,cob_x_mm=3,drag=20 (percent, or the unit the key "
+                          "names; keys: " + perturb.known_keys() + ")")
     run.add_argument("--start-depth", type=_non_negative, metavar="M",
                      help="starting depth in m (default: floating at the surface)")
     run.add_argument("--truth", type=Path, metavar="FILE",
@@ -218,6 +238,18 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         MissionFileError: the mission file cannot be read.
         ValueError: a combination of options that does not go together.
     """
+    given = hasattr(args, "speedup")  # absent when not on the command line
+    speedup = args.speedup if given else 1.0
+    if args.in_process:
+        if given and args.speedup is not None:
+            raise ValueError("--in-process is lockstep only: drop --speedup (or give max)")
+        if args.gcs:
+            raise ValueError("--in-process opens no socket: no --gcs (its ground station is "
+                             "the headless one; use --speedup max to fly with QGroundControl)")
+        if args.no_autopilot or args.open_loop is not None:
+            raise ValueError("--in-process runs the daemon's objects itself: no "
+                             "--no-autopilot or --open-loop")
+        speedup = None
     items = None if args.mission is None else tuple(read_mission(args.mission))
     actions = GcsActions(arm=args.arm, mode=args.mode, target_depth_m=args.target_depth,
                          target_attitude_deg=args.target_attitude, mission=items,
@@ -228,11 +260,20 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         choice = DaemonChoice.BY_HAND
     else:
         choice = DaemonChoice.SPAWN
+    values = args.perturb or {}
+    if args.water is not None and "water_density_kg_m3" in values:
+        raise ValueError("give the water's density once: --water or --perturb "
+                         "water_density_kg_m3")
+    base = PlantConfig(water_density_kg_m3=FRESH_WATER_KG_M3 if args.water is None
+                       else args.water, current_ned_m_s=args.current)
+    plant = perturb.plant_config(values, base)
     return RunnerConfig(
-        speedup=args.speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
-        water_density_kg_m3=args.water, start_depth_m=args.start_depth, truth_file=args.truth,
+        speedup=speedup, seed=args.seed, duration_s=args.duration, vehicle_file=args.vehicle,
+        water_density_kg_m3=plant.water_density_kg_m3, perturbation=plant.perturbation,
+        current_ned_m_s=plant.current_ned_m_s, start_depth_m=args.start_depth,
+        truth_file=args.truth,
         faults=LinkFaults(args.link_garbage, args.link_drop, args.link_latency),
-        hardware=tuple(args.fault), fixes=args.fixes, current_ned_m_s=args.current,
+        hardware=tuple(args.fault), fixes=args.fixes,
         daemon=choice, open_loop_mm=args.open_loop,
         gcs_urls=tuple(args.gcs) if args.gcs else (DEFAULT_GCS_URL,),
         data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
@@ -248,8 +289,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = config_from_args(args)
     except (MissionFileError, ValueError) as exc:
         parser.error(str(exc))
+    say = functools.partial(print, flush=True)
     try:
-        return asyncio.run(run(config, lambda line: print(line, flush=True)))
+        if args.in_process:
+            # The vehicle's texts are printed as "vehicle: ..." lines; the endpoint's log
+            # records of them (the daemon's log file's) would say each twice.
+            logging.getLogger("autopilot.protocol.gcs_endpoint").setLevel(logging.CRITICAL + 1)
+            return inprocess.run(config, say)
+        return asyncio.run(run(config, say))
     except (VehicleFileError, OSError, FirmwareError) as exc:
         print(f"reefglider-sitl: error: {exc}", file=sys.stderr)
         return 2

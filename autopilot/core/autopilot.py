@@ -276,6 +276,13 @@ class Autopilot:
         """Snapshot after the latest tick or request."""
         return status_of(self._snapshot())
 
+    @property
+    def messages_pending(self) -> bool:
+        """True while operator messages wait for `drain_messages` (the runtime then polls its
+        ground-station endpoint at once, so a text is sent at the tick or request that made it,
+        not at the next telemetry timer)."""
+        return bool(self._messages)
+
     def drain_messages(self) -> list[StatusText]:
         """Operator messages produced since the last call."""
         messages, self._messages = self._messages, []

@@ -7,6 +7,12 @@ this module only moves bytes and time between them and the OS:
   `SensorFrameReceived` runs `Autopilot.tick` and the command is written in that same callback,
   before control returns to the loop: the tick never waits on a ground station, a log or the
   disk. The tick's record goes to the per-tick log's memory buffer; its latency to `PerfStats`.
+  A tick that changed the mode, the armed state or the current mission item, or left an
+  operator message queued, has the endpoint polled at once, before the command is written, so
+  that ground stations hear of it (HEARTBEAT, MISSION_ITEM_REACHED, MISSION_CURRENT,
+  STATUSTEXT) in the same tick, and a ground-station request that left a message does the same:
+  SITL's lockstep relies on it to end a mission at the same tick in every run, and to log each
+  text at the same place.
 - The MCU link's silence timer (`McuLink.next_deadline`) is the wall-clock watchdog: one
   `loop.call_at`, armed lazily (it only moves later while frames flow, so an early wake just
   re-arms), calls `mcu_link_lost()` / `mcu_link_restored()` on the core and keeps heartbeats
@@ -20,10 +26,10 @@ this module only moves bytes and time between them and the OS:
 Shutdown (SIGINT, SIGTERM, or MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=2): the core is asked
 to HOLD (`Autopilot.request_hold`), so the answer to the next sensor frame tells the pistons to
 HOLD and the tick log records that command (the MCU accepts only a command for a tick it
-has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S the link is down
-and the MCU's watchdog takes over); the serial task is cancelled and the ground-station sockets
-closed; then the persister and the log flusher finish their last writes (and the signing
-timestamp its last save) and the files close.
+has sent and newer than the one in force; if no frame comes within HOLD_WAIT_S, or the serial
+port is or goes down, the MCU's watchdog takes over); the serial task is cancelled and the
+ground-station sockets closed; then the persister and the log flusher finish their last writes
+(and the signing timestamp its last save) and the files close.
 
 MAVLink 2 signing: the key file (`--signing-key`, `signing_files`) is read at each boot, and a
 key file others could read stops the daemon before anything starts; the endpoint does the
@@ -155,8 +161,9 @@ def software_version() -> tuple[tuple[int, int, int], str]:
     return (major, minor, patch), git_hash
 
 
-def load_core(config: Config, store: DataStore) -> Autopilot:
-    """The core with the vehicle file, the stored parameters and the stored mission.
+def load_core(vehicle_file: Path | None, store: DataStore) -> Autopilot:
+    """The core with the vehicle file (None: the packaged one), the stored parameters and the
+    stored mission (SITL's in-process lockstep builds its core with this too).
 
     What could not be used is reported through the core's STATUSTEXT queue (and logged).
 
@@ -165,7 +172,7 @@ def load_core(config: Config, store: DataStore) -> Autopilot:
     """
     params = ParamStore(default_param_specs())
     notices = store.load_params(params)
-    autopilot = Autopilot(load_vehicle(config.vehicle_file), params)
+    autopilot = Autopilot(load_vehicle(vehicle_file), params)
     items, messages = store.load_mission()
     notices += messages
     if items:
@@ -221,7 +228,9 @@ class Daemon:
         self._mcu_timer: asyncio.TimerHandle | None = None
         self._mcu_timer_at: float | None = None
         self._hold_requested = False
-        self._hold_sent = asyncio.Event()
+        self._hold_sent = False
+        self._hold_over = asyncio.Event()  # HOLD sent, or the serial port down
+        self._reported: tuple[int, int, int] | None = None
         self.perf = PerfStats(clock.now(), process_cpu_s())
 
         self.binlog = BinLog(run_dir / BINLOG_NAME,
@@ -317,11 +326,16 @@ class Daemon:
         """Answer the next sensor frame with HOLD (see the module docstring)."""
         self.autopilot.request_hold()
         self._hold_requested = True
+        if not self._serial.connected:
+            self._hold_over.set()
         try:
-            await asyncio.wait_for(self._hold_sent.wait(), HOLD_WAIT_S)
+            await asyncio.wait_for(self._hold_over.wait(), HOLD_WAIT_S)
         except TimeoutError:
             logger.warning("no sensor frame within %.0f ms: HOLD not sent, the MCU's watchdog "
                            "takes over", HOLD_WAIT_S * 1e3)
+            return
+        if not self._hold_sent:
+            logger.info("the MCU serial port is down: HOLD not sent, the MCU's watchdog takes over")
 
     def _close_gcs(self) -> None:
         for transport in self._transports:
@@ -338,10 +352,14 @@ class Daemon:
 
     def _on_serial_state(self, connected: bool) -> None:
         """The serial device went away (USB unplugged: it is reopened by path as soon as it is
-        back) or came back; both are logged and told to the operator."""
+        back) or came back; both are logged and told to the operator. While stopping, a lost
+        port ends the wait to answer a frame with HOLD (SITL's lockstep closes its pty)."""
         device = self._config.serial.device
         if not connected:
+            if self._hold_requested:
+                self._hold_over.set()
             if self._stop.is_set():
+                logger.info("MCU serial %s closed while stopping", device)
                 return
             self._open_failures_at_loss = self._serial.open_failures
             logger.warning("MCU serial %s lost; reopening it when it returns (the link "
@@ -359,11 +377,17 @@ class Daemon:
             for event in self._mcu.events_received():
                 if isinstance(event, SensorFrameReceived):
                     result = self.autopilot.tick(event.frame)
+                    record = result.record
+                    reported = (record.mode, record.armed, record.mission_seq)
+                    if reported != self._reported or self.autopilot.messages_pending:
+                        self._reported = reported
+                        self._report_now()
                     command = result.command
-                    if self._hold_requested and not self._hold_sent.is_set():
+                    if self._hold_requested and not self._hold_sent:
                         logger.info("pistons told to HOLD at %s mm",
                                     ", ".join(f"{mm:.1f}" for mm in command.target_mm))
-                        self._hold_sent.set()
+                        self._hold_sent = True
+                        self._hold_over.set()
                     self._mcu.send_command(command)
                     self._serial.write(self._mcu.data_to_send())
                     self.perf.record_tick(self._clock.now() - event.now)
@@ -441,6 +465,16 @@ class Daemon:
         now = self._clock.now()
         self._gcs_faults.guard("ground-station input",
                                lambda: self.endpoint.receive_data(channel, data, now), None, now)
+        if self.autopilot.messages_pending:  # a request made the core say something
+            self._report_now()
+            return
+        self._pump_gcs()
+
+    def _report_now(self) -> None:
+        """Poll the endpoint now (the tick or request changed what ground stations are told
+        of)."""
+        now = self._clock.now()
+        self._gcs_faults.guard("ground-station poll", lambda: self.endpoint.poll(now), None, now)
         self._pump_gcs()
 
     def _on_gcs_timer(self) -> None:
@@ -565,8 +599,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
         store = DataStore(config.data_dir)
-        daemon = Daemon(config, clock, run_dir, identity, load_core(config, store), store,
-                        signing_key=signing_key, signing_timestamp=read_timestamp(store))
+        daemon = Daemon(config, clock, run_dir, identity, load_core(config.vehicle_file, store),
+                        store, signing_key=signing_key, signing_timestamp=read_timestamp(store))
         # Everything loaded so far (the MAVLink dialects' thousands of classes, the core) lives
         # for the whole boot; a full collection walking it takes 8-12 ms, which showed as the
         # p99 of the frame-to-command latency. Freezing it leaves the collector only what the

@@ -16,7 +16,7 @@
   ardupilotmega.xml (nor any dialect a ground station may load) uses it now or soon.
 -->
 <mavlink>
-  <include>common.xml</include>
+  <include>minimal.xml</include>
   <version>1</version>
   <enums>
     <enum name="REEFGLIDER_MCU_STATUS" bitmask="true">
