@@ -29,6 +29,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from autopilot.runtime.dataflash import without_clock_records
+
 ROOT = Path(__file__).resolve().parents[1]
 FACTOR = re.compile(r"(\d+) ticks in ([\d.]+) s wall, ([\d.]+) x real time")
 QUIET_GCS = ("--gcs", "udpin:127.0.0.1:0")
@@ -75,7 +77,8 @@ def run_once(folder: Path, in_process: bool, scenario: Scenario, seed: int) -> R
     (ticklog,) = sorted((folder / "logs").rglob("log.bin"))
     return Run(factor=float(match.group(3)), wall_s=float(match.group(2)),
                ticks=int(match.group(1)),
-               files=((folder / "t.csv").read_bytes(), ticklog.read_bytes()))
+               files=((folder / "t.csv").read_bytes(),
+                      without_clock_records(ticklog.read_bytes())))
 
 
 def main(argv: list[str] | None = None) -> int:

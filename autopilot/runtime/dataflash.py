@@ -417,3 +417,26 @@ def clock_record(time_us: int, unix_s: float) -> bytes:
     gps_s = unix_s - GPS_EPOCH_UNIX_S + GPS_LEAP_S
     week, into_week_s = divmod(gps_s, WEEK_S)
     return pack(GPS, time_us, 0, round(into_week_s * 1000) % (WEEK_S * 1000), int(week))
+
+
+def without_clock_records(data: bytes) -> bytes:
+    """`data` (a log's bytes) without its GPS clock records: the one thing in a log that comes
+    from the computer's clock, so two lockstep runs of the same seed compare equal without it.
+    Records are walked by the lengths their FMT records declare; a torn tail is kept as it is.
+    """
+    lengths = {FMT_TYPE: FMT_LENGTH}
+    kept: list[bytes] = []
+    position = 0
+    while position + 3 <= len(data) and data[position:position + 2] == HEADER:
+        type_id = data[position + 2]
+        length = lengths.get(type_id)
+        if length is None or position + length > len(data):
+            break
+        if type_id == FMT_TYPE:
+            declared_type, declared_length = data[position + 3], data[position + 4]
+            lengths[declared_type] = declared_length
+        if type_id != GPS.type_id:
+            kept.append(data[position:position + length])
+        position += length
+    kept.append(data[position:])
+    return b"".join(kept)

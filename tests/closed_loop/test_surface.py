@@ -35,8 +35,9 @@ def test_failsafes_surface_when_both_sensors_die() -> None:
     loop.mcu.set_faults(DEAD)
     _assert_surfaces(loop, within_s=35.0)
     texts = [m.text for m in loop.autopilot.drain_messages()]
-    assert texts == ["Armed", "Failsafe: depth sensor bad, surfacing",
-                     "Failsafe: IMU stale, surfacing"]
+    # each failsafe's message, then its repeats (every FS_REPEAT_S while it acts)
+    assert list(dict.fromkeys(texts)) == ["Armed", "Failsafe: depth sensor bad, surfacing",
+                                          "Failsafe: IMU stale, surfacing"]
 
 
 def test_operator_surface_with_every_sensor_dead_and_failsafes_off() -> None:

@@ -81,7 +81,10 @@ def test_a_cut_log_exports_up_to_the_cut(run: tuple[Path, list[TickRecord]], tmp
     folder, records = run
     data = (folder / "log.bin").read_bytes()
     cut = tmp_path / "log.bin"
-    cut.write_bytes(data[:len(data) - 5000])
+    cut_at = len(data) - 5000
+    while data[cut_at:cut_at + 2] == b"\xa3\x95":  # a cut inside a record, never between two
+        cut_at -= 1
+    cut.write_bytes(data[:cut_at])
     log = read_binlog(cut)
     assert 0 < log.torn_bytes < 200
     assert len(records) - 14 <= len(log.data) < len(records)

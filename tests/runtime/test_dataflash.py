@@ -184,13 +184,14 @@ def test_a_new_column_lands_in_the_catch_all_group(tmp_path: Path) -> None:
     log.close()
     messages = _messages(tmp_path / "log.bin")
     where = {m.Column: (m.Msg, m.Field) for m in messages if m.get_type() == "TCOL"}
-    assert where["pos_north_0_m"] == ("XTRA", "PosNorth0")
+    first, first_field = where["pos_north_0_m"]  # after any catch-all the real columns fill
+    assert first.startswith("XTR") and first_field == "PosNorth0"
     spill, field = where["fix_count"]
-    assert spill.startswith("XTR") and spill != "XTRA"  # 21 columns overfill one record type
+    assert spill.startswith("XTR") and spill != first  # 21 columns overfill one record type
     (last,) = [m for m in messages if m.get_type() == spill]
     assert getattr(last, field) == 7
     reader = DFReader.DFReader_binary(str(tmp_path / "log.bin"))
-    assert reader.formats[reader.name_to_id["XTRA"]].get_unit("PosNorth0") == "m"
+    assert reader.formats[reader.name_to_id[first]].get_unit("PosNorth0") == "m"
 
 
 def test_a_row_that_does_not_fit_is_counted_and_skipped(tmp_path: Path) -> None:

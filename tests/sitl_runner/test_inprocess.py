@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from autopilot.core.state import Mode
+from autopilot.runtime.dataflash import without_clock_records
 from sitl.__main__ import main
 from tests.sitl_runner.runner_process import ROOT, RunnerProcess
 
@@ -26,9 +27,10 @@ hold_s = 3
 
 
 def _files(folder: Path) -> tuple[bytes, bytes]:
-    """The truth file and the (one) tick log of a run made in folder."""
+    """The truth file and the (one) tick log of a run made in folder, the log without its record
+    of the computer's clock."""
     (ticklog,) = sorted((folder / "logs").rglob("log.bin"))
-    return (folder / "t.csv").read_bytes(), ticklog.read_bytes()
+    return (folder / "t.csv").read_bytes(), without_clock_records(ticklog.read_bytes())
 
 
 def _in_process(folder: Path, capsys: pytest.CaptureFixture[str], *options: str) -> str:

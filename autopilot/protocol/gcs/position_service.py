@@ -45,6 +45,7 @@ from autopilot.protocol.gcs.routing import Outbox, Partner
 UNIX_EPOCH_US = 1_000_000_000_000_000
 """Timestamps at or above this (2001-09-09 in UNIX microseconds) are UNIX time."""
 DEFAULT_VISION_SD_M = 0.1
+_DEG_E7 = 10_000_000  # GPS_INPUT's lat and lon unit: 1e-7 degree
 DEFAULT_GPS_SD_M = 2.0
 HDOP_TO_M = 1.0
 """Horizontal error per unit of HDOP assumed when GPS_INPUT gives no accuracy (m)."""
@@ -98,8 +99,9 @@ class PositionService:
 
     def gps_input(self, partner: Partner, message: Any) -> None:
         """GPS_INPUT: a global position with its accuracy."""
-        if message.fix_type < mavlink.GPS_FIX_TYPE_2D_FIX:
-            self.counts["GPS_INPUT", FixVerdict.REJECTED_INVALID] += 1
+        if message.fix_type < mavlink.GPS_FIX_TYPE_2D_FIX or not (
+                abs(message.lat) <= 90 * _DEG_E7 and abs(message.lon) <= 180 * _DEG_E7):
+            self.counts["GPS_INPUT", FixVerdict.REJECTED_INVALID] += 1  # no fix, or off the globe
             return
         ignore = message.ignore_flags
         sd_m = DEFAULT_GPS_SD_M
