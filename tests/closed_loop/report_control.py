@@ -2,7 +2,7 @@
 
     .venv/bin/python -m tests.closed_loop.report_control
 
-Each controller (CTRL_TYPE 2, the default, and the baselines 0 and 1) flies the same sequence on
+Each controller (CTRL_TYPE 2, and the baselines 0 and 1, the default) flies the same sequence on
 the same plant (harness.PERTURBED, seed 1) in lockstep: boot floating with every piston out,
 ALT_HOLD to 0.5 m (from the surface), 0.17 m, 0.58 m, 0.17 m, 60 s each. Settling times are also
 given as a ratio to the minimum time of the same rest-to-rest move on the same plant

@@ -205,8 +205,10 @@ def test_plot_of_the_run_writes_the_figure(vehicle: SitlVehicle, tmp_path: Path)
                                  "piston_fr_mm") if not record.has(name)]
     assert not missing, f"the tick log gives no {missing}"
     figure = tmp_path / "run.png"
+    track = tmp_path / "run-track.png"  # the log has the position estimate's columns
     assert ok(vehicle, "plot", str(runs[0]), "-o", str(figure)) == (
-        f"wrote {figure} (1200x900 px)\n")
+        f"wrote {figure} (1200x900 px)\nwrote {track} (horizontal track)\n")
+    assert track.stat().st_size > 0
     assert _png_size(figure) == DEFAULT_PLOT_PX
     small = tmp_path / "tlog.png"
     ok(vehicle, "plot", str(runs[0] / "gcs.tlog"), "-o", str(small), "--size", "640x480")
