@@ -36,7 +36,7 @@ def test_setup_use_and_remove_from_the_operator_tools(
         clock = LoopClock(asyncio.get_running_loop())
         store = DataStore(config.data_dir)
         daemon = Daemon(config, clock, make_run_dir(config.log_dir, 0.0), IDENTITY,
-                        load_core(config, store), store)
+                        load_core(config.vehicle_file, store), store)
         statuses = []
         async with asyncio.TaskGroup() as group:
             run = group.create_task(daemon.run())

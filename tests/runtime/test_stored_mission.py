@@ -40,14 +40,14 @@ def _write(tmp_path: Path, items: list[MissionItem]) -> bytes:
 @pytest.mark.parametrize(("items", "reason"), [
     ([dataclasses.replace(GOOD, x=3_000_000_000)], "item 0: x 3000000000 outside"),
     ([dataclasses.replace(GOOD, y=-(2**31) - 1)], "item 0: y -2147483649 outside"),
-    ([GOOD, dataclasses.replace(GOOD, seq=1, command=16)], "command 16 is not supported"),
+    ([GOOD, dataclasses.replace(GOOD, seq=1, command=21)], "command 21 is not supported"),
     ([dataclasses.replace(GOOD, seq=3)], "item 0: seq 3 out of order"),
     ([dataclasses.replace(GOOD, z=-1e300)], "z -1e+300 beyond float32"),
 ])
 def test_refused_stored_mission_is_moved_aside_and_reported(
         tmp_path: Path, items: list[MissionItem], reason: str) -> None:
     data = _write(tmp_path, items)
-    autopilot = load_core(_config(tmp_path), DataStore(tmp_path / "data"))
+    autopilot = load_core(_config(tmp_path).vehicle_file, DataStore(tmp_path / "data"))
     assert autopilot.mission_items() == ()
     texts = [(m.severity, m.text) for m in autopilot.drain_messages()]
     assert texts[-1] == (Severity.ERROR, "mission.json refused, moved aside: no mission")
@@ -56,11 +56,11 @@ def test_refused_stored_mission_is_moved_aside_and_reported(
     (aside,) = (tmp_path / "data").glob("mission.json.refused-*")
     assert aside.read_bytes() == data
     # The next boot starts clean: nothing left to refuse.
-    again = load_core(_config(tmp_path), DataStore(tmp_path / "data"))
+    again = load_core(_config(tmp_path).vehicle_file, DataStore(tmp_path / "data"))
     assert again.mission_items() == () and again.drain_messages() == []
 
 
 def test_good_stored_mission_loads(tmp_path: Path) -> None:
     _write(tmp_path, [GOOD, dataclasses.replace(GOOD, seq=1, current=0)])
-    autopilot = load_core(_config(tmp_path), DataStore(tmp_path / "data"))
+    autopilot = load_core(_config(tmp_path).vehicle_file, DataStore(tmp_path / "data"))
     assert len(autopilot.mission_items()) == 2 and autopilot.drain_messages() == []
