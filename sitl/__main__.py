@@ -7,7 +7,6 @@ import argparse
 import asyncio
 import functools
 import logging
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,6 +17,7 @@ from autopilot.model.hydrostatics import FRESH_WATER_KG_M3
 from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl import inprocess, perturb
+from sitl.cli_args import number as _number
 from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
 from sitl.firmware_mcu import FirmwareError
@@ -54,16 +54,6 @@ def _speedup(text: str) -> float | None:
     value = _number(text)
     if not value > 0.0:
         raise argparse.ArgumentTypeError(f"{text!r}: a speed-up must be positive (or max)")
-    return value
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return value
 
 

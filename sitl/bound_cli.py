@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 from autopilot.errors import VehicleFileError
 from autopilot.model.vehicle import load_vehicle
 from sitl.bound import Bound, HeaveModel, PlantCheck, check_on_plant, minimum_time, settle_bound_s
+from sitl.cli_args import number as _number
 from sitl.environment import parse_water_density
 from sitl.plant import Perturbation, Plant, PlantConfig
 
@@ -27,16 +27,6 @@ EPILOG = """examples:
   reefglider-bound --from 0.17 --to 0.58                  the paper's step, nominal plant
   reefglider-bound --from 0 --to 0.5 --mass-pct 5 --drag-pct -5 --added-mass-pct 5
 """
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
 
 
 def _depth(text: str) -> float:
