@@ -3,14 +3,14 @@
     PYTHONPATH=. .venv/bin/python -m bench.quiet_hold [--png docs/quiet-hold.png] [--hold 180]
 
 Each setting flies the same hold on the same plant (tests.closed_loop.harness.PERTURBED, seed
-1, lockstep): CTRL_TYPE 1 (the default controller), booted at rest 0.6 m down a little off
+1, lockstep): the default controller (CTRL_TYPE 2), booted at rest 0.6 m down a little off
 neutral, ALT_HOLD 5 cm deeper, 25 s to get there, then `--hold` seconds measured from the
 plant's truth: the share of ticks with a piston moving, the travel of the four (mm/min), the
 depth error's RMS and largest value, the pistons' energy per hour of hold (the plant's P16
-current model). The sweep: HOLD_INTERVAL at the default deadband,
-HOLD_DBAND at the default interval, the hover latch alone (HOLD_DBAND 0) and the PIDs alone
-(HOVER_BAND 0). The settings run two at a time in worker processes; the wall time and the load
-average are printed with the figures.
+current model). The sweep: HOLD_INTERVAL at the default deadband, HOLD_DBAND at the default
+interval, the hover latch alone (HOLD_DBAND 0) and the controller alone (HOVER_BAND 0: CTRL_TYPE
+2 in control all the time, the tight hold). The settings run two at a time in worker processes;
+the wall time and the load average are printed with the figures.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core.params import ControllerType
 from autopilot.core.state import Mode
 from tests.closed_loop.harness import Loop
 
@@ -35,13 +34,14 @@ SETTLE_S = 25.0
 
 SWEEP: tuple[tuple[str, dict[str, float]], ...] = (
     ("default (HOLD_INTERVAL 10 s, HOLD_DBAND 1 cm)", {}),
+    ("HOLD_INTERVAL 3 s", {"HOLD_INTERVAL": 3.0}),
     ("HOLD_INTERVAL 5 s", {"HOLD_INTERVAL": 5.0}),
     ("HOLD_INTERVAL 20 s", {"HOLD_INTERVAL": 20.0}),
     ("HOLD_INTERVAL 40 s", {"HOLD_INTERVAL": 40.0}),
     ("HOLD_DBAND 0.5 cm", {"HOLD_DBAND": 0.005}),
     ("HOLD_DBAND 2 cm", {"HOLD_DBAND": 0.02}),
     ("latch alone (HOLD_DBAND 0)", {"HOLD_DBAND": 0.0}),
-    ("PIDs alone (HOVER_BAND 0)", {"HOVER_BAND": 0.0, "HOLD_DBAND": 0.0}),
+    ("controller alone (HOVER_BAND 0)", {"HOVER_BAND": 0.0, "HOLD_DBAND": 0.0}),
 )
 """(label, parameters) of each setting; in the PNG each point is its number in this list."""
 
@@ -60,8 +60,7 @@ class Figures:
 
 def fly(label: str, params: dict[str, float], hold_s: float) -> Figures:
     """One setting's hold, measured from the truth."""
-    loop = Loop(params={"CTRL_TYPE": ControllerType.WRENCH, **params}, start_depth_m=0.6,
-                pistons_mm=(NEUTRAL_MM + 0.5,) * 4)
+    loop = Loop(params=params, start_depth_m=0.6, pistons_mm=(NEUTRAL_MM + 0.5,) * 4)
     loop.run(5.0)
     loop.arm(Mode.ALT_HOLD)
     assert loop.autopilot.set_guided_target(depth_m=TARGET_M).accepted
@@ -104,7 +103,7 @@ def draw(figures: list[Figures], path: Path) -> None:
     ax.set_xscale("symlog", linthresh=1.0)
     ax.set_xlabel("ticks with a piston moving (%)")
     ax.set_ylabel("depth error (mm)")
-    ax.set_title("Quiet hold: depth error against piston duty\n(CTRL_TYPE 1, perturbed plant)",
+    ax.set_title("Quiet hold: depth error against piston duty\n(CTRL_TYPE 2, perturbed plant)",
                  fontsize=10)
     ax.legend(loc="lower left", fontsize=8)
     ax.grid(True, alpha=0.3)
@@ -125,7 +124,7 @@ def main() -> None:
         futures = [pool.submit(fly, label, params, args.hold) for label, params in SWEEP]
         figures = [f.result() for f in futures]
     wall_s = time.perf_counter() - start
-    print(f"hold {args.hold:g} s at {TARGET_M} m on the perturbed plant, CTRL_TYPE 1; "
+    print(f"hold {args.hold:g} s at {TARGET_M} m on the perturbed plant, CTRL_TYPE 2; "
           f"{wall_s:.0f} s wall, load average {os.getloadavg()[0]:.1f}")
     print("| setting | pistons moving | travel | depth RMS | largest error | piston energy |")
     print("| --- | --- | --- | --- | --- | --- |")

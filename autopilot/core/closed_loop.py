@@ -7,7 +7,8 @@ ANGLE_MAX) and its buoyancy column straight from the pilot's z.
 
 `ClosedLoop` holds the three PIDs' state, CTRL_TYPE 2's depth state (`autopilot.core.heave`: with
 CTRL_TYPE 2 the depth column of ALT_HOLD, GUIDED and AUTO comes from there, towards the mode's
-depth target or, in AUTO, the mission's goal, and these modes do not hover), the controller kind it
+depth target or, in AUTO, the mission's goal; at a steady hold the quiet hold takes its observer
+over and hands it back when the hold ends, `heave.heave_resume`), the controller kind it
 was built for (CTRL_TYPE) and whether it must restart. A restart (every change into a closed-loop
 mode, every arm, a change of CTRL_TYPE, a gap between frames longer than MAX_CONTROL_DT_S) puts the
 set points on the measured state and initialises the PIDs from where the pistons are, so that
@@ -35,7 +36,9 @@ from autopilot.core.heave import (
     DepthGoal,
     HeaveState,
     HeaveTerms,
+    ObserverState,
     heave_model,
+    heave_resume,
     heave_start,
     heave_step,
 )
@@ -59,6 +62,7 @@ class ClosedLoop:
         self._kind: ControllerType | None = None
         self._restart = True
         self._heave: HeaveState | None = None
+        self._resume: ObserverState | None = None
         self.heave_terms: HeaveTerms | None = None
         """CTRL_TYPE 2's last depth command and its parts (None when it did not run)."""
 
@@ -67,10 +71,18 @@ class ClosedLoop:
         """The vehicle model it controls."""
         return self._vehicle
 
-    def restart(self) -> None:
-        """Rebuild the state (bumpless) at the next step."""
+    @property
+    def heave_observer(self) -> ObserverState | None:
+        """CTRL_TYPE 2's observer of depth, speed and buoyancy offset (None when not running)."""
+        return None if self._heave is None else self._heave.observer
+
+    def restart(self, observer: ObserverState | None = None) -> None:
+        """Rebuild the state (bumpless) at the next step; CTRL_TYPE 2's from `observer` (the
+        quiet hold's estimate, with the buoyancy offset it learnt) when given, else from the
+        measurements."""
         self._restart = True
         self._heave = None
+        self._resume = observer
 
     def select(self, kind: ControllerType) -> None:
         """The controller kind this tick uses; a change restarts the controller."""
@@ -142,8 +154,13 @@ class ClosedLoop:
         allocation = actuation.allocation(rho)
         model = heave_model(self._vehicle, float(allocation.authority[0]), rho, estimate.depth_m)
         force_n = float(allocation.wrench(actuation.known_mm(estimate, rho))[0])
-        if self._heave is None:  # starts from this tick's measurements: nothing to advance
-            self._heave = heave_start(model, estimate.depth_m, estimate.depth_rate_m_s, force_n)
+        if self._heave is None:  # starts from this tick's state: nothing to advance
+            if self._resume is not None:
+                self._heave = heave_resume(model, self._resume, force_n)
+            else:
+                self._heave = heave_start(model, estimate.depth_m, estimate.depth_rate_m_s,
+                                          force_n)
+            self._resume = None
             dt_s = 0.0
         lower, upper = float(np.max(actuation.lower_mm)), float(np.min(actuation.upper_mm))
         neutral_mm = (float(np.mean(allocation.trim_mm))
@@ -151,7 +168,7 @@ class ClosedLoop:
         room_mm = max(min(neutral_mm - lower, upper - neutral_mm), 1.0)
         self.heave_terms, self._heave = heave_step(
             model, settings.heave, self._heave, goal, estimate.depth_m, force_n, room_mm,
-            upper - lower, dt_s, submerged=_submerged(estimate),
+            upper - lower, dt_s, submerged=_submerged(estimate), rate_m_s=estimate.depth_rate_m_s,
         )
         return self.heave_terms.column_mm
 
@@ -222,18 +239,24 @@ def mode_command(
     control.select(settings.controller)
     targets = set_points.targets
     sent_mm = actuation.sent_mm
-    hovers = TRAITS[mode].hovers and not (settings.controller is ControllerType.CASCADE
-                                          and TRAITS[mode].depth_target)
-    if hovers and settings.quiet_hold.enabled:
+    hovers = TRAITS[mode].hovers
+    cascade = settings.controller is ControllerType.CASCADE and TRAITS[mode].depth_target
+    held = hover.hovering
+    if hovers and settings.quiet_hold.enabled and (held or not cascade):
+        observer = control.heave_observer
+        if cascade and not hover.quiet.begun and observer is not None:
+            hover.quiet.take_over(observer)  # CTRL_TYPE 2's estimate goes on in the hold
         _observe(settings, estimate, dt_s, hover, control, actuation)
     stepped = hover.quiet.stepped
     if hover.holds(estimate, targets, settings.hover) and sent_mm is not None:
         return _quiet_hold(settings, estimate, targets, hover, actuation, sent_mm), None
-    if stepped:  # the quiet hold moved the pistons: take over from where they are
+    if cascade and held:  # the hold ended: CTRL_TYPE 2 takes over from its estimate
+        control.restart(hover.quiet.observer if settings.quiet_hold.enabled else None)
+    elif stepped:  # the quiet hold moved the pistons: take over from where they are
         control.restart()
     override = actuation.pilot_buoyancy_mm(pilot) if mode is Mode.STABILIZE else None
     goal = None
-    if settings.controller is ControllerType.CASCADE and TRAITS[mode].depth_target:
+    if cascade:
         goal = set_points.goal if mode is Mode.AUTO else None
         goal = DepthGoal(targets.depth_m) if goal is None else goal
     output = control.step(settings, estimate, dt_s, set_points, actuation, override, goal)

@@ -176,12 +176,17 @@ class FollowConfig:
     """When a piston counts as not following.
 
     Attributes:
-        band_mm: a piston this close to its target is where it should be, mm.
+        band_mm: a piston this close to its target is where it should be, mm: a free P16
+            rests within its RC board's deadband (0.3 mm), its backlash (0.3 mm) and a
+            potentiometer step (0.1 mm) of its target. Wider, a piston jammed a millimetre or
+            two from where a controller holding depth keeps its target (CTRL_TYPE 2 moves the
+            targets by about a millimetre at a hold) drifts in and out of the band and is never
+            judged.
         progress_mm: the least progress towards the target within `window_s`, mm.
         window_s: the time it has to make that progress, s (0 turns the check off).
     """
 
-    band_mm: float = 2.0
+    band_mm: float = 1.0
     progress_mm: float = 1.0
     window_s: float = 5.0
 

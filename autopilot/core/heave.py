@@ -158,9 +158,22 @@ SURFACED_ABOVE_M = 0.02
 at the surface: partly out of the water, where the heave model does not hold."""
 
 SINKING_BELOW_M = 0.01
-"""Deeper than this (m) the floating vehicle has started to sink: the strokes are past
-neutral (the default vehicle floats with only its foam's top out, so its floating depth hardly
-changes until then; 1 cm is five times the Bar30's noise)."""
+"""Deeper than this (m) below where it floats the floating vehicle has started to sink: the
+strokes are past neutral (the default vehicle floats with only its foam's top out, so its
+floating depth hardly changes until then; 1 cm is five times the filtered depth's noise).
+Measured from where it floats (`FLOAT_TIME_S`), not from the depth zero: the zero is one
+sample of the Bar30 at boot, off by up to a centimetre."""
+
+FLOAT_TIME_S = 5.0
+"""Time constant (s) of the filtered depth the floating vehicle sits at while it waits to sink,
+from which SINKING_BELOW_M is measured: slow against the noise, fast against the float's own
+change as the strokes go in."""
+
+DESCENT_TIMEOUT_S = 3.0
+"""A descent that has not taken the vehicle below SURFACED_ABOVE_M this long (s) after it
+seemed to start was none (a noisy reading, or neutral further in than the sinking showed): the
+controller goes back to getting heavier, from where it floats now. A real one takes well under
+a second (about 20 mm/s at 1 cm)."""
 
 CAPTURE = (0.003, 0.003, 0.005)
 """Within this of the goal in depth (m), speed (m/s) and acceleration (m/s^2) the reference
@@ -354,24 +367,24 @@ class Descent:
 
     Attributes:
         column_mm: the depth column held (mm), the neutral strokes as the sinking shows them.
-        depth_m: depth when it started to sink (m).
-        elapsed_s: time since (s).
+        elapsed_s: time since it started to sink (s).
     """
 
     column_mm: float
-    depth_m: float
     elapsed_s: float
 
 
 @dataclass(frozen=True, slots=True)
 class HeaveState:
     """The controller's state between ticks: its reference, its observer, and whether it is
-    waiting at the surface to sink (`at_surface`; `descent` once it has started to)."""
+    waiting at the surface to sink (`at_surface`; `descent` once it has started to; `float_m`
+    the filtered depth it floats at meanwhile)."""
 
     reference: Reference
     observer: ObserverState
     at_surface: bool = False
     descent: Descent | None = None
+    float_m: float | None = None
 
 
 def heave_start(model: HeaveModel, depth_m: float, rate_m_s: float, force_n: float
@@ -391,39 +404,56 @@ def heave_start(model: HeaveModel, depth_m: float, rate_m_s: float, force_n: flo
                       ObserverState(depth_m, rate_m_s, model.drag_n(rate_m_s) - force_n))
 
 
-def _neutral_column_mm(model: HeaveModel, depth_m: float, force_n: float) -> float:
-    """Where the strokes passed neutral, from how far the vehicle has sunk since (mm of the
-    depth column): retracting at full speed, the net force grew at R = authority x speed from
-    that moment, so (drag negligible) it sank z = R t^3 / (6 M) in t, during which the column
-    grew by speed x t."""
+def heave_resume(model: HeaveModel, observer: ObserverState, force_n: float) -> HeaveState:
+    """The state from which control continues, without a jump, from an estimate the quiet hold
+    kept meanwhile (the same observer, `autopilot.core.quiet_hold`): the reference where the
+    vehicle is, moving and accelerating as the estimate says, so that the first command is the
+    present strokes and the buoyancy offset learnt over the hold is kept.
+
+    Args:
+        model: the heave model.
+        observer: the estimate (depth, speed, buoyancy offset).
+        force_n: the model's net downward force at the present strokes (N).
+    """
+    accel = (force_n + observer.offset_n - model.drag_n(observer.rate_m_s)) / model.mass_kg
+    return HeaveState(Reference(observer.depth_m, observer.rate_m_s, accel), observer)
+
+
+def _neutral_column_mm(model: HeaveModel, sunk_m: float, force_n: float) -> float:
+    """Where the strokes passed neutral, from how far the vehicle has sunk since, `sunk_m`
+    below where it floated (mm of the depth column): retracting at full speed, the net force
+    grew at R = authority x speed from that moment, so (drag negligible) it sank
+    z = R t^3 / (6 M) in t, during which the column grew by speed x t."""
     rate_n_s = model.authority_n_mm * model.rate_mm_s
-    elapsed = math.cbrt(6.0 * model.mass_kg * max(depth_m, 0.0) / rate_n_s)
+    elapsed = math.cbrt(6.0 * model.mass_kg * max(sunk_m, 0.0) / rate_n_s)
     return force_n / model.authority_n_mm - model.rate_mm_s * elapsed
 
 
-def _left_surface(model: HeaveModel, depth_m: float, force_n: float, descent: Descent
+def _left_surface(model: HeaveModel, depth_m: float, rate_m_s: float, neutral_mm: float
                   ) -> tuple[Reference, ObserverState]:
-    """Reference and observer as the vehicle sinks past SURFACED_ABOVE_M from the surface.
-
-    The strokes held since it started to sink are taken as neutral (the observer corrects them
-    within seconds), and its speed is the mean over the time it took.
-    """
-    speed = max(depth_m - descent.depth_m, 0.0) / max(descent.elapsed_s, 0.1)
+    """Reference and observer as the vehicle sinks past SURFACED_ABOVE_M from the surface, at
+    the measured speed: the column `neutral_mm` (where the sinking showed the strokes passed
+    neutral) is taken as neutral, and the observer corrects it within seconds."""
+    speed = max(rate_m_s, 0.0)
     return (Reference(depth_m, speed, 0.0),
-            ObserverState(depth_m, speed, -model.authority_n_mm * descent.column_mm))
+            ObserverState(depth_m, speed, -model.authority_n_mm * neutral_mm))
 
 
 def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, goal: DepthGoal,
                depth_m: float, force_n: float, room_mm: float, limit_mm: float, dt_s: float,
-               submerged: bool = True) -> tuple[HeaveTerms, HeaveState]:
+               submerged: bool = True, rate_m_s: float = 0.0) -> tuple[HeaveTerms, HeaveState]:
     """One tick: observe, advance the reference, command the depth column.
 
     At the surface the model does not hold (the vehicle is partly out of the water): asked to
     go down, the controller gets heavier at full piston speed until the vehicle starts to sink
-    (SINKING_BELOW_M), puts the strokes back where they passed neutral (`_neutral_column_mm`)
-    until it has sunk to SURFACED_ABOVE_M on its momentum, and then starts reference and
-    observer there (`_left_surface`); the observer corrects the neutral from there. Going back
-    to neutral keeps a goal close under the surface from being overshot.
+    (SINKING_BELOW_M below where it floats), puts the strokes back where they passed neutral
+    (`_neutral_column_mm`) until it has sunk to SURFACED_ABOVE_M on its momentum, and then
+    starts reference and observer there at the measured speed (`_left_surface`); the observer
+    corrects the neutral from there. Going back to neutral keeps a goal close under the surface
+    from being overshot. A descent that gets no deeper than that within DESCENT_TIMEOUT_S was
+    none: the controller gets heavier again. A vehicle that sinks past SURFACED_ABOVE_M before
+    it sank SINKING_BELOW_M below where it floated (a depth zero a centimetre off) starts from
+    the neutral its sinking shows all the same.
 
     Args:
         model: the heave model.
@@ -436,6 +466,8 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
         limit_mm: clamp of the column (mm).
         dt_s: tick (s).
         submerged: False while the vehicle is at the surface (the offset is not learnt there).
+        rate_m_s: measured vertical speed (m/s, positive down): the reference's and the
+            observer's start as the vehicle leaves the surface.
 
     Returns:
         The command's terms and the new state.
@@ -444,18 +476,30 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
                              dt_s, learn=submerged and not state.at_surface)
     goal_m, goal_rate_m_s = goal.depth_m, goal.rate_m_s
     if not submerged and goal_m > depth_m:
-        descent = state.descent
+        descent, float_m = state.descent, state.float_m
+        if float_m is None or not state.at_surface:
+            float_m = depth_m
         if descent is not None:
-            descent = Descent(descent.column_mm, descent.depth_m, descent.elapsed_s + dt_s)
-        elif state.at_surface and depth_m > SINKING_BELOW_M:
-            descent = Descent(_neutral_column_mm(model, depth_m, force_n), depth_m, 0.0)
+            descent = Descent(descent.column_mm, descent.elapsed_s + dt_s)
+            if descent.elapsed_s > DESCENT_TIMEOUT_S:
+                descent, float_m = None, depth_m
+        elif state.at_surface and depth_m - float_m > SINKING_BELOW_M:
+            descent = Descent(_neutral_column_mm(model, depth_m - float_m, force_n), 0.0)
+        elif depth_m - float_m < SINKING_BELOW_M / 2.0:  # not yet sinking: follow the float
+            float_m += (depth_m - float_m) * min(dt_s / FLOAT_TIME_S, 1.0)
         waiting = HeaveState(Reference(depth_m, 0.0, 0.0),
-                             ObserverState(depth_m, 0.0, observer.offset_n), True, descent)
+                             ObserverState(depth_m, 0.0, observer.offset_n), True, descent,
+                             float_m)
         column = limit_mm if descent is None else descent.column_mm
         return HeaveTerms(0.0, 0.0, observer.offset_n, column), waiting
     reference = state.reference
-    if state.at_surface and state.descent is not None:
-        reference, observer = _left_surface(model, depth_m, force_n, state.descent)
+    if state.at_surface and submerged:
+        if state.descent is not None:
+            neutral_mm = state.descent.column_mm
+        else:
+            float_m = depth_m if state.float_m is None else state.float_m
+            neutral_mm = _neutral_column_mm(model, depth_m - float_m, force_n)
+        reference, observer = _left_surface(model, depth_m, rate_m_s, neutral_mm)
     limits = limits_for(model, settings.margin, room_mm, goal.speed_cap_m_s)
     if abs(goal_rate_m_s) > limits.speed:
         limits = Limits(limits.jerk, limits.accel, abs(goal_rate_m_s))

@@ -248,7 +248,7 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
     controller scales each PID's output by the wrench one millimetre of its mixer column makes.
     """
     specs: list[ParamSpec] = [
-        _int("CTRL_TYPE", int(ControllerType.WRENCH), 0, 2, "",
+        _int("CTRL_TYPE", int(ControllerType.CASCADE), 0, 2, "",
              "controller: 0 paper's mixer, 1 wrench allocation, 2 buoyancy-rate cascade"),
         *_pid("DEPTH", 40.0, 5.0, 150.0, 50.0, 2.0, "m"),
         *_pid("ROLL", 60.0, 30.0, 10.0, 30.0, 0.5, "rad"),

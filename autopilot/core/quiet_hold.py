@@ -7,16 +7,20 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
 
 1. An observer (`autopilot.core.heave.observer_step`, driven by the measured strokes) estimates
    depth, vertical speed w and the net buoyancy error F: the net downward force at the present
-   strokes, what makes the vehicle drift (M w' = F - D(w)).
+   strokes, what makes the vehicle drift (M w' = F - D(w)). Under the PIDs it runs on every
+   tick of a mode that hovers; under CTRL_TYPE 2, whose own observer estimates the same, it
+   takes that estimate over as the hold begins and hands it back as the hold ends
+   (`take_over`, `heave.heave_resume`).
 2. Deadband with hysteresis on the depth error e and on where the vehicle will be one interval
    T = HOLD_INTERVAL from now if nothing changes, e + w T + F' T^2 / 2 with F' = (F - D(w)) / M
    (a step now is the last chance before T): a correction starts when either leaves
    +-HOLD_DBAND, and goes on until both are back within HOLD_HYST x HOLD_DBAND.
 3. While correcting, at most one step per HOLD_INTERVAL (the first OBSERVER_SETTLE_S after the
-   hold began), unless the drift would take the depth beyond BRAKE_SHARE of HOVER_BAND (where
-   the hold would end and the PIDs take over) before the next step is due. The step gives the
-   constant acceleration a that puts the vehicle, T from now, on a slow return to the target
-   (its speed then -e_T / R with R = RETURN_INTERVALS T, e_T its error then), and at least the
+   hold began, or at once with an estimate taken over), unless the drift would take the depth
+   beyond BRAKE_SHARE of HOVER_BAND (where the hold would end and the controller take over)
+   before the next step is due. The step gives the constant acceleration a that puts the
+   vehicle, T from now, on a slow return to the target (its speed then -e_T / R with
+   R = RETURN_INTERVALS T, e_T its error then), and at least the
    braking that stops a drift away from the target within BRAKE_SHARE of the room left to
    HOVER_BAND: the net force for it is F* = M a + D(w), and the step is F* - F as mm of the
    depth column, at most HOLD_STEP_MAX, and at least the smallest step there is when the depth
@@ -167,6 +171,7 @@ class QuietHold:
         self._model: HeaveModel | None = None
         self._force_n = 0.0
         self._since_s: float | None = None
+        self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s: float | None = None
         self._correcting = False
         self._next_piston = 0
@@ -174,6 +179,25 @@ class QuietHold:
         """A step has been made since the hold began (the controller must restart after it)."""
         self.last: HoldEstimate | None = None
         """The last held tick's estimate (None outside a hold)."""
+
+    @property
+    def observer(self) -> ObserverState | None:
+        """The observer's estimate (None before the first `observe` or `take_over`)."""
+        return self._observer
+
+    def take_over(self, observer: ObserverState) -> None:
+        """Go on from another observer of the same depth, speed and buoyancy offset (CTRL_TYPE
+        2's, as a hold begins): one estimate handed over, not two running side by side. It
+        has converged, so the hold's first step may come at once: CTRL_TYPE 2's strokes, held
+        where its last tick left them, are off its estimated neutral by up to a millimetre
+        (0.05 N, a terminal drift of 3 cm/s), which waiting OBSERVER_SETTLE_S would let grow."""
+        self._observer = observer
+        self._settle_s = 0.0
+
+    @property
+    def begun(self) -> bool:
+        """The present hold has had its first `step`."""
+        return self._since_s is not None
 
     def forget(self) -> None:
         """Forget everything, the observer too (a mode change, a restart)."""
@@ -183,6 +207,7 @@ class QuietHold:
     def end(self) -> None:
         """The hold ended (the latch opened): its steps are forgotten, not the observer."""
         self._since_s = None
+        self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s = None
         self._correcting = False
         self.stepped = False
@@ -233,7 +258,7 @@ class QuietHold:
         elif abs(error) < inner and abs(predicted) < inner:
             self._correcting = False
         if self._last_step_s is None:
-            next_s = self._since_s + OBSERVER_SETTLE_S
+            next_s = self._since_s + self._settle_s
         else:
             next_s = self._last_step_s + settings.interval_s
         due = now_s >= next_s - 1e-9

@@ -77,9 +77,12 @@ def fly_rows(spec: str) -> tuple[tuple[float | int, ...], ...]:
     offsets = true_trim_offsets(model, config)
     per_mm = 4 * FRESH_WATER_KG_M3 * GRAVITY_M_S2 * model.pistons[0].area_m2 * 1e-3
     neutral = 50.0 - offsets.net_buoyancy_n / per_mm
+    # Flown by the wrench PIDs (CTRL_TYPE 1) with their set-point profile opened up: the fit
+    # needs the pistons at full speed for a while, which a PID's saturated step gives, and
+    # CTRL_TYPE 2, planning within HV_MARGIN of the piston speed, never does below the surface.
     loop = Loop(perturbation=config.perturbation, start_depth_m=0.45,
                 pistons_mm=(neutral,) * 4,
-                params={"DEPTH_SPEED_MAX": 0.15, "DEPTH_ACCEL_MAX": 0.03})
+                params={"CTRL_TYPE": 1, "DEPTH_SPEED_MAX": 0.15, "DEPTH_ACCEL_MAX": 0.03})
     loop.run(5.0)
     loop.arm(Mode.ALT_HOLD)
     for depth_m in (0.7, 0.4):

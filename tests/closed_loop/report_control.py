@@ -2,13 +2,14 @@
 
     .venv/bin/python -m tests.closed_loop.report_control
 
-Each controller (CTRL_TYPE 2, and the baselines 0 and 1, the default) flies the same sequence on
-the same plant (harness.PERTURBED, seed 1) in lockstep: boot floating with every piston out,
-ALT_HOLD to 0.5 m (from the surface), 0.17 m, 0.58 m, 0.17 m, 60 s each. Settling times are also
-given as a ratio to the minimum time of the same rest-to-rest move on the same plant
-(`reefglider-bound`, sitl.bound). Then each flies missions/pitch_sawtooth.toml and every
-climb-rate leg's bottom or top is compared with the planned depth, with the leg's glide angle and
-horizontal distance.
+Each controller (CTRL_TYPE 2, the default, with its default quiet hold and with the tight hold
+of HOVER_BAND 0, and the baselines 0 and 1) flies the same sequence on the same plant
+(harness.PERTURBED, seed 1) in lockstep: boot floating with every piston out, ALT_HOLD to 0.5 m
+(from the surface), 0.17 m, 0.58 m, 0.17 m, 60 s each. Settling times are also given as a ratio
+to the minimum time of the same rest-to-rest move on the same plant (`reefglider-bound`,
+sitl.bound). Then each flies missions/pitch_sawtooth.toml and every climb-rate leg's bottom or
+top is compared with the planned depth, with the leg's glide angle and horizontal distance. It
+ends with the wall time and the load average.
 
 Figures per move: settling within 3 cm (s), overshoot (cm), depth RMS over the last 30 s of the
 segment (mm), largest |roll| or |pitch| from the move's start until settled (deg), piston travel
@@ -18,6 +19,8 @@ of the four over the last 30 s (mm/min) and the share of those ticks with a pist
 from __future__ import annotations
 
 import math
+import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,9 +79,26 @@ def bounds() -> dict[tuple[float, float], float]:
     return out
 
 
-def alt_hold_moves(kind: ControllerType) -> list[Move]:
-    """Fly the ALT_HOLD sequence with one controller."""
-    loop = Loop(params={"CTRL_TYPE": kind})
+@dataclass(frozen=True, slots=True)
+class Setting:
+    """One column of the table: a controller and the parameters it flies with."""
+
+    label: str
+    params: dict[str, float]
+
+
+SETTINGS = (
+    Setting("CASCADE (2), default", {"CTRL_TYPE": ControllerType.CASCADE}),
+    Setting("CASCADE (2), tight hold: HOVER_BAND 0",
+            {"CTRL_TYPE": ControllerType.CASCADE, "HOVER_BAND": 0.0}),
+    Setting("PAPER_MIXER (0)", {"CTRL_TYPE": ControllerType.PAPER_MIXER}),
+    Setting("WRENCH (1)", {"CTRL_TYPE": ControllerType.WRENCH}),
+)
+
+
+def alt_hold_moves(params: dict[str, float]) -> list[Move]:
+    """Fly the ALT_HOLD sequence with one setting."""
+    loop = Loop(params=params)
     loop.run(BOOT_S)
     loop.arm(Mode.ALT_HOLD)
     moves = []
@@ -110,14 +130,14 @@ class Leg:
     distance_m: float
 
 
-def sawtooth_legs(kind: ControllerType) -> list[Leg]:
+def sawtooth_legs(params: dict[str, float]) -> list[Leg]:
     """Fly missions/pitch_sawtooth.toml with one controller and measure every climb-rate leg.
 
     A leg's end is the extreme depth from the leg's start to the end of the item after it (the
     tilt of the next leg holds the leg's end depth); its planned end is the depth before the
     leg plus its rate times its duration."""
     items = mission_items(MISSIONS_DIR / "pitch_sawtooth.toml")
-    loop = fly(items, 400.0, params={"CTRL_TYPE": kind})
+    loop = fly(items, 400.0, params=params)
     rows: NDArray[np.float64] = loop.rows()
     legs = []
     planned = -items[0].z
@@ -139,11 +159,12 @@ def sawtooth_legs(kind: ControllerType) -> list[Leg]:
 
 def main() -> None:
     """Print the table and the sawtooth legs."""
-    kinds = (ControllerType.CASCADE, ControllerType.PAPER_MIXER, ControllerType.WRENCH)
+    started = time.perf_counter()
+    kinds = tuple(range(len(SETTINGS)))
     limits = bounds()
-    moves = {kind: alt_hold_moves(kind) for kind in kinds}
+    moves = {kind: alt_hold_moves(SETTINGS[kind].params) for kind in kinds}
     print(f"plant: {PERTURBED}, seed 1, lockstep {TICK_S * 1000:.0f} ms ticks")
-    header = "| figure | " + " | ".join(f"{k.name} ({int(k)})" for k in kinds) + " |"
+    header = "| figure | " + " | ".join(setting.label for setting in SETTINGS) + " |"
     print(header)
     print("|" + " --- |" * (len(kinds) + 1))
     for index in REPORTED:
@@ -165,13 +186,16 @@ def main() -> None:
               + " |")
     print()
     print("| pitch sawtooth leg | " + " | ".join(
-        f"{k.name}: end vs plan, glide, distance" for k in kinds) + " |")
+        f"{setting.label}: end vs plan, glide, distance" for setting in SETTINGS) + " |")
     print("|" + " --- |" * (len(kinds) + 1))
-    legs = {kind: sawtooth_legs(kind) for kind in kinds}
+    legs = {kind: sawtooth_legs(SETTINGS[kind].params) for kind in kinds}
     for index, first in enumerate(legs[kinds[0]]):
         print(f"| {index + 1}: to {first.planned_m:.2f} m | " + " | ".join(
             f"{100 * (leg.reached_m - leg.planned_m):+.1f} cm, {leg.glide_deg:.0f} deg, "
             f"{leg.distance_m:.2f} m" for leg in (legs[k][index] for k in kinds)) + " |")
+    print()
+    load = ", ".join(f"{value:.2f}" for value in os.getloadavg())
+    print(f"{time.perf_counter() - started:.0f} s wall, load average {load}")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,10 @@ in at most 1.2 x the minimum time the pistons allow for the same move on the sam
 (PAPER_STEP_BOUND_S, checked against sitl.bound in tests/sim/test_bound.py), overshoot at most
 2 cm, roll and pitch within +-0.5 degree while the depth changes, and depth RMS at most 5 mm over
 the last 10 s of each hold. docs/control.md has the same figures beside both baselines.
+
+The RMS target is the tight hold's, a setting: HOVER_BAND 0, CTRL_TYPE 2 in control all the time.
+At the default the quiet hold takes over at a steady hold (tests/closed_loop/test_quiet_hold.py:
+pistons still, about 1 cm RMS); docs/control.md says why one setting cannot have both.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ STEP_S = 25.0
 
 
 def test_paper_step_near_the_physical_limit() -> None:
-    loop = Loop(params={"CTRL_TYPE": 2})
+    loop = Loop(params={"HOVER_BAND": 0.0})  # the default controller, the tight hold
     loop.run(BOOT_S)
     loop.arm(Mode.ALT_HOLD)
     assert loop.autopilot.set_guided_target(depth_m=0.17).accepted

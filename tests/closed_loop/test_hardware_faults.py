@@ -112,10 +112,8 @@ def test_a_stuck_imu_is_caught_and_cleared() -> None:
 
 
 def test_a_jammed_piston_is_named_and_the_vehicle_surfaces_on_the_other_three() -> None:
-    # Under the wrench controller (the default): the heave controller (CTRL_TYPE 2) held BL near
-    # where it jammed and it was not flagged within 25 s (an open question, in the closing note).
     loop = _fault_run(HardwareFault(FaultKind.PISTON_STUCK, 10.0, 25.0, piston=1),
-                      seconds=35.0, params={"CTRL_TYPE": 1})
+                      seconds=35.0)
     assert any(text.startswith("Failsafe: piston BL not following") for text in loop.texts())
     assert loop.autopilot.status().mode is Mode.SURFACE
     assert "Failsafe cleared: piston not following" in loop.texts()

@@ -69,9 +69,7 @@ def roll_sawtooth() -> MissionLoop:
 
 @pytest.fixture(scope="module")
 def yaw() -> MissionLoop:
-    # CTRL_TYPE 1: with CTRL_TYPE 2 the yaw mission does not yet pass this test
-    # (issue 12: the yaw manoeuvre under the new depth controller is still to be looked at).
-    return _flown("yaw", 300.0, params={"CTRL_TYPE": 1})
+    return _flown("yaw", 300.0)
 
 
 def _holds(loop: MissionLoop) -> list[tuple[float, np.ndarray]]:

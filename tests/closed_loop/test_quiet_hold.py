@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from autopilot.core.params import ControllerType
 from autopilot.core.state import Mode
 from tests.closed_loop.harness import Loop
 
@@ -17,8 +16,7 @@ NEUTRAL_MM = 81.4
 def test_the_default_hold_is_quiet_on_the_perturbed_plant() -> None:
     # Booted at rest 0.6 m down (its depth zero), a little off neutral, asked to hold 5 cm
     # deeper: after the move and the settling, 90 s of hold.
-    loop = Loop(params={"CTRL_TYPE": ControllerType.WRENCH}, start_depth_m=0.6,
-                pistons_mm=(NEUTRAL_MM + 0.5,) * 4)
+    loop = Loop(start_depth_m=0.6, pistons_mm=(NEUTRAL_MM + 0.5,) * 4)
     loop.run(5.0)
     loop.arm(Mode.ALT_HOLD)
     assert loop.autopilot.set_guided_target(depth_m=0.05).accepted

@@ -51,7 +51,10 @@ def test_the_next_dive_starts_from_the_learned_trim() -> None:
     integrators = {}
     errors = {}
     for name, learned in (("file", False), ("learned", True)):
-        loop = Loop(perturbation=PLANT, start_depth_m=0.5, pistons_mm=(75.0,) * 4)
+        # The wrench controller's integrators: CTRL_TYPE 2 has none on depth (its observer
+        # finds the buoyancy offset), so this compares CTRL_TYPE 1's.
+        loop = Loop(perturbation=PLANT, params={"CTRL_TYPE": 1}, start_depth_m=0.5,
+                    pistons_mm=(75.0,) * 4)
         if learned:
             offsets = true_trim_offsets(load_vehicle(), PlantConfig(perturbation=PLANT))
             vehicle = with_offsets(load_vehicle(), offsets)

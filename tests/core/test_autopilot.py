@@ -172,7 +172,6 @@ def test_battery_remaining_and_system_state() -> None:
 
 def test_hover_holds_the_pistons_still_and_resumes_on_drift_or_new_target() -> None:
     rig = Rig()
-    rig.params.set("CTRL_TYPE", 1)  # hovering is the PID controllers' (CTRL_TYPE 2 holds itself)
     rig.params.set("HOVER_BAND", 0.015)
     rig.params.set("HOLD_DBAND", 0.0)  # the latch alone (tests/core/test_quiet_hold.py: steps)
     rig.armed_in(Mode.ALT_HOLD)  # at 1.0 m, level, readings still

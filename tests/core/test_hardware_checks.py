@@ -166,6 +166,19 @@ def test_a_piston_that_moves_again_clears_and_hold_or_watchdog_is_not_judged() -
     assert quiet.stuck() == ()
 
 
+def test_a_piston_jammed_close_to_a_hold_s_wandering_target_is_named() -> None:
+    # A depth hold moves the targets by about a millimetre (CTRL_TYPE 2): jammed 2 mm above
+    # where the others rest, BL's error wanders between 1.2 and 2.8 mm, never into its band.
+    detector = PistonFollowDetector()
+    for tick in range(300):
+        t_s = tick * TICK_S
+        target = 80.5 + 0.8 * math.sin(1.3 * t_s)
+        frame = _frame(tick, piston_mm=(target, 82.5, target, target))
+        command = PistonCommand(0, (target, target, target, target), CommandFlags.ARMED)
+        detector.update(t_s, frame, command, FollowConfig())
+    assert detector.stuck() == (1,)
+
+
 def test_a_target_that_keeps_moving_does_not_hide_a_piston_that_does_not() -> None:
     detector = PistonFollowDetector()
     for tick in range(300):

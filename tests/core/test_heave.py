@@ -9,6 +9,7 @@ import pytest
 
 from autopilot.core.heave import (
     CAPTURE,
+    DESCENT_TIMEOUT_S,
     SINKING_BELOW_M,
     DepthGoal,
     HeaveModel,
@@ -17,6 +18,7 @@ from autopilot.core.heave import (
     ObserverState,
     Reference,
     heave_command,
+    heave_resume,
     heave_start,
     heave_step,
     limits_for,
@@ -127,6 +129,15 @@ def test_start_is_bumpless() -> None:
     assert terms.column_mm == pytest.approx(12.0)
 
 
+def test_resume_from_a_held_estimate_is_bumpless_and_keeps_the_offset() -> None:
+    # The quiet hold hands back 1.2 cm deep, sinking 2 mm/s, 0.3 N offset, strokes at 12 mm.
+    held = ObserverState(0.512, 0.002, 0.3)
+    state = heave_resume(MODEL, held, MODEL.authority_n_mm * 12.0)
+    assert state.observer == held
+    terms = heave_command(MODEL, state.reference, state.observer, 0.5, 100.0)
+    assert terms.column_mm == pytest.approx(12.0)
+
+
 def test_from_the_surface_heavy_until_it_sinks_then_back_to_neutral() -> None:
     settings = HeaveSettings(0.8, 1.0, 0.5)
     state = heave_start(MODEL, 0.0, 0.0, -5.0)
@@ -140,3 +151,26 @@ def test_from_the_surface_heavy_until_it_sinks_then_back_to_neutral() -> None:
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.03, 0.0, 45.0, 100.0, DT)
     assert not state.at_surface and state.reference.depth_m > 0.03
     assert state.observer.offset_n > 0.0  # lighter than the model: neutral at a smaller column
+
+
+def test_from_the_surface_a_zero_a_centimetre_off_and_a_false_start_do_not_stall_it() -> None:
+    # The depth zero is one Bar30 sample at boot: the floating vehicle reads 8 mm, +-3 mm.
+    settings = HeaveSettings(0.8, 1.0, 0.5)
+    noise = np.random.default_rng(3).uniform(-0.003, 0.003, round(5.0 / DT))
+    state = heave_start(MODEL, 0.008, 0.0, -5.0)
+    for reading in 0.008 + noise:
+        terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), float(reading), -5.0,
+                                  45.0, 100.0, DT, submerged=False)
+        assert terms.column_mm == 100.0, "noise is no descent"
+    # A reading SINKING_BELOW_M deeper than it floats starts a descent that does not come:
+    terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.008 + 0.011, -5.0, 45.0,
+                              100.0, DT, submerged=False)
+    assert state.descent is not None and terms.column_mm < 100.0
+    for _ in range(round(DESCENT_TIMEOUT_S / DT) + 1):
+        terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.008, -5.0, 45.0,
+                                  100.0, DT, submerged=False)
+    assert state.descent is None and terms.column_mm == 100.0, "heavier again"
+    # Sinking past SURFACED_ABOVE_M before the descent was seen starts at the measured speed:
+    terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.021, 0.5, 45.0, 100.0,
+                              DT, rate_m_s=0.03)
+    assert not state.at_surface and state.reference.rate_m_s == pytest.approx(0.03, abs=1e-3)

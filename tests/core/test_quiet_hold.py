@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.core.heave import HeaveModel
+from autopilot.core.heave import HeaveModel, ObserverState
 from autopilot.core.quiet_hold import (
     EARLY_AFTER_S,
     MIN_STEP_MM,
@@ -86,6 +86,21 @@ def test_no_step_within_the_deadband_and_none_sooner_than_the_interval() -> None
     assert hold.stepped
     hold.end()
     assert not hold.stepped and hold.last is None
+
+
+def test_an_estimate_taken_over_steps_at_once_and_is_handed_back() -> None:
+    # CTRL_TYPE 2's observer, converged, hands its estimate over as the hold begins: 1.5 cm
+    # deep, at rest, the first step need not wait OBSERVER_SETTLE_S.
+    hold = QuietHold()
+    handed = ObserverState(0.515, 0.0, 0.0)
+    hold.take_over(handed)
+    assert hold.observer == handed and not hold.begun
+    steps = _hold(hold, 0.0, 12.0, 0.515, 0.0, 0.0)
+    assert [round(t, 2) for t, _ in steps] == [0.0, 10.0]
+    assert hold.begun and hold.observer is not None
+    assert hold.observer.depth_m == pytest.approx(0.515, abs=1e-3)
+    hold.end()
+    assert not hold.begun and hold.observer is not None, "the estimate outlives the hold"
 
 
 def test_a_drift_that_would_end_the_hold_gets_its_step_early() -> None:
