@@ -19,6 +19,7 @@ from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl import inprocess, perturb
 from sitl.cli_args import number as _number
+from sitl.cli_args import param_override
 from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
 from sitl.firmware_mcu import FirmwareError
@@ -42,6 +43,8 @@ EPILOG = """examples:
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
   reefglider-sitl --mission missions/depth_hold.toml --in-process --truth t.csv
   reefglider-sitl --mission missions/depth_hold.toml --in-process --perturb mass=5,cob_x_mm=3
+  reefglider-sitl --in-process --duration 60 --param CTRL_TYPE=0 --arm --mode ALT_HOLD \
+      --target-depth 0.5                            the paper's mixer, whatever the default
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
   reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
@@ -111,6 +114,17 @@ def _perturbation(text: str) -> dict[str, float]:
         return perturb.parse(text)
     except perturb.PerturbError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _depth_at(text: str) -> tuple[float, float]:
+    at_s, colon, depth = text.partition(":")
+    if not colon:
+        raise argparse.ArgumentTypeError(f"{text!r}: give T:M, seconds of vehicle time and "
+                                         "metres of depth")
+    time_s, depth_m = _number(at_s), _number(depth)
+    if time_s < 0.0 or depth_m < 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the time and the depth are >= 0")
+    return time_s, depth_m
 
 
 def _fault(text: str) -> HardwareFault:
@@ -230,6 +244,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="cap on the log folders together (the daemon's --log-max-mb; "
                              "default the daemon's)")
     gcs = parser.add_argument_group("headless ground station (over MAVLink, as a GCS would)")
+    gcs.add_argument("--param", type=param_override, action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="set a parameter before anything else (PARAM_SET, repeatable), e.g. "
+                          "CTRL_TYPE=0; checked against the parameter table first; a pty run's "
+                          "daemon stores it in --data-dir, as it stores any PARAM_SET")
     gcs.add_argument("--arm", action="store_true", help="arm (retried while the vehicle refuses)")
     gcs.add_argument("--mode", type=_mode, metavar="NAME", help="set this mode, e.g. ALT_HOLD")
     gcs.add_argument("--target-depth", type=_non_negative, metavar="M", help="depth target, m")
@@ -238,6 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
     gcs.add_argument("--mission", type=Path, metavar="FILE",
                      help="upload this mission (.toml, .plan, .waypoints), arm and start it; "
                           "exit 0 with a summary when it ends")
+    gcs.add_argument("--target-depth-at", type=_depth_at, action="append", default=[],
+                     metavar="T:M",
+                     help="at T s of vehicle time, the depth target M (repeatable; after the "
+                          "arming, so with --arm and a mode; not with --mission)")
     return parser
 
 
@@ -266,10 +289,15 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
             raise ValueError("--in-process starts no daemon: --log-file-mb and --log-max-mb "
                              "are the daemon's")
         speedup = None
+    if args.target_depth_at and args.mission is not None:
+        raise ValueError("--target-depth-at is for a mode's depth targets: a mission sets its "
+                         "own (no --mission)")
     items = None if args.mission is None else tuple(read_mission(args.mission))
-    actions = GcsActions(arm=args.arm, mode=args.mode, target_depth_m=args.target_depth,
+    actions = GcsActions(params=tuple(args.param), arm=args.arm, mode=args.mode,
+                         target_depth_m=args.target_depth,
                          target_attitude_deg=args.target_attitude, mission=items,
-                         mission_file=args.mission)
+                         mission_file=args.mission,
+                         depth_targets_at=tuple(args.target_depth_at))
     if args.open_loop is not None:
         choice = DaemonChoice.OPEN_LOOP
     elif args.no_autopilot:

@@ -2,7 +2,8 @@
 
 `GroundStation` is the protocol, sans-IO: bytes from the vehicle go to `receive`, frames to
 the vehicle leave through `_transmit`, and what it has learnt (the vehicle's HEARTBEAT, COMMAND_ACK
-results, the mission upload's progress, the items reached) is plain state. Two shells drive it:
+results, parameter echoes and refusals, the mission upload's progress, the items reached) is plain
+state. Two shells drive it:
 
 - `GcsClient` (here): a UDP socket in the event loop. The runner adds
   `--gcs udpout:127.0.0.1:PORT` to the daemon's command line, PORT being the local port
@@ -14,8 +15,8 @@ results, the mission upload's progress, the items reached) is plain state. Two s
 - `sitl.inprocess.InProcessGcs`: the same protocol fed straight into the daemon's `GcsEndpoint`
   in one process.
 
-Nothing here reaches into the daemon: arming, modes, setpoints and missions go over the wire and
-are acknowledged (or refused) the way a real ground station would see. pymavlink's
+Nothing here reaches into the daemon: parameters, arming, modes, setpoints and missions go over
+the wire and are acknowledged (or refused) the way a real ground station would see. pymavlink's
 ardupilotmega dialect is used as a codec (`MavlinkCodec`), never `mavutil`.
 """
 
@@ -67,6 +68,19 @@ class VehicleHeartbeat:
     system_status: int
 
 
+@dataclass(frozen=True, slots=True)
+class ParamAnswer:
+    """The vehicle's answer to a PARAM_SET.
+
+    Attributes:
+        value: the value it echoed (the stored one: the old value after a refusal).
+        error: the PARAM_ERROR's MAV_PARAM_ERROR code when it refused, else None.
+    """
+
+    value: float
+    error: int | None
+
+
 @dataclass
 class MissionUpload:
     """One mission upload in progress.
@@ -105,6 +119,8 @@ class GroundStation:
         self.mission_complete = False
         self._states_reported = False  # MISSION_CURRENT.mission_state seen
         self.timesync_answers: set[int] = set()
+        self.param_values: dict[str, float] = {}
+        self.param_errors: dict[str, int] = {}
 
     # ------------------------------------------------------------------ the shell's part
 
@@ -166,6 +182,22 @@ class GroundStation:
         self._send(mavlink.MAVLink_command_long_message(
             self._vehicle_id, VEHICLE_COMPONENT_ID, command, 0, *padded))
 
+    def send_param_set(self, name: str, value: float) -> None:
+        """PARAM_SET (REAL32, as the vehicle takes every parameter); the echoed value lands in
+        `param_values`, a PARAM_ERROR's code in `param_errors` (before the echo of the old
+        value)."""
+        self.param_values.pop(name, None)
+        self.param_errors.pop(name, None)
+        self._send(mavlink.MAVLink_param_set_message(
+            self._vehicle_id, VEHICLE_COMPONENT_ID, name.encode("ascii"), value,
+            mavlink.MAV_PARAM_TYPE_REAL32))
+
+    def param_answer(self, name: str) -> ParamAnswer | None:
+        """The vehicle's answer to the last PARAM_SET of `name`, or None until its echo."""
+        if name not in self.param_values:
+            return None
+        return ParamAnswer(self.param_values[name], self.param_errors.get(name))
+
     def start_upload(self, items: Sequence[Item]) -> MissionUpload:
         """MISSION_COUNT for `items`; the vehicle's requests are answered as they come."""
         upload = MissionUpload(tuple(items))
@@ -195,6 +227,12 @@ class GroundStation:
     def _on_timesync(self, message: Any) -> None:
         if message.tc1 != 0:
             self.timesync_answers.add(int(message.ts1))
+
+    def _on_param_value(self, message: Any) -> None:
+        self.param_values[_param_name(message.param_id)] = float(message.param_value)
+
+    def _on_param_error(self, message: Any) -> None:
+        self.param_errors[_param_name(message.param_id)] = int(message.error)
 
     def _on_mission_request(self, message: Any) -> None:
         upload = self.upload
@@ -342,6 +380,17 @@ class GcsClient(GroundStation):
                              f"{timeout_s:g} s")
         return self.acks.pop(command)
 
+    async def set_param(self, name: str, value: float, timeout_s: float) -> ParamAnswer:
+        """PARAM_SET, then wait for the echoed PARAM_VALUE.
+
+        Raises:
+            GcsTimeout: no echo within timeout_s (wall clock).
+        """
+        self.send_param_set(name, value)
+        if not await self._until(lambda: name in self.param_values, timeout_s):
+            raise GcsTimeout(f"no PARAM_VALUE for {name} within {timeout_s:g} s")
+        return ParamAnswer(self.param_values[name], self.param_errors.get(name))
+
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
         """The mission upload protocol: MISSION_COUNT, an item per request, the final ACK.
 
@@ -379,6 +428,12 @@ class GcsClient(GroundStation):
         return await self._until(lambda: token in self.timesync_answers, timeout_s)
 
 
+def _param_name(raw: str | bytes) -> str:
+    """param_id as text (up to 16 characters, NUL-terminated only when shorter)."""
+    text = raw.decode("ascii", "replace") if isinstance(raw, bytes) else raw
+    return text.split("\0", 1)[0]
+
+
 def _answered_since(upload: MissionUpload, answers: int) -> bool:
     return upload.answers != answers
 
@@ -387,6 +442,8 @@ _HANDLERS: dict[str, Callable[[GroundStation, Any], None]] = {
     "HEARTBEAT": GroundStation._on_heartbeat,
     "COMMAND_ACK": GroundStation._on_command_ack,
     "TIMESYNC": GroundStation._on_timesync,
+    "PARAM_VALUE": GroundStation._on_param_value,
+    "PARAM_ERROR": GroundStation._on_param_error,
     "MISSION_REQUEST_INT": GroundStation._on_mission_request,
     "MISSION_REQUEST": GroundStation._on_mission_request,
     "MISSION_ACK": GroundStation._on_mission_ack,

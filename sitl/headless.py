@@ -1,6 +1,9 @@
-"""The headless ground station's script: what `--mission`, `--mode`, `--target-*` and `--arm`
-ask of the vehicle, done over MAVLink in a fixed order.
+"""The headless ground station's script: what `--param`, `--mission`, `--mode`, `--target-*`
+and `--arm` ask of the vehicle, done over MAVLink in a fixed order.
 
+0. `--param NAME=VALUE`: PARAM_SET (REAL32) each in the order given, as an operator's ground
+   station sets a parameter; the echoed PARAM_VALUE confirms it, a PARAM_ERROR (an unknown name,
+   a value out of range) ends the run with the vehicle's reason.
 1. `--mission FILE`: upload (MISSION_COUNT, MISSION_ITEM_INT per request, MISSION_ACK); a
    mission with navigation items refused for want of a position source is uploaded again once
    per second of vehicle time (for at most ARM_RETRY_S) until the companion's first fix.
@@ -13,6 +16,8 @@ ask of the vehicle, done over MAVLink in a fixed order.
 5. `--mission`: MAV_CMD_MISSION_START (items 0..0: the whole mission), then a `MissionWatch`
    judges at every tick whether the last item has been reached, or the vehicle has left AUTO
    (a failsafe), which ends it.
+6. `--target-depth-at T:M`: at T s of vehicle time (or as soon as the steps above are done,
+   when that is later) the depth target M, in the order of T.
 
 Each command waits for its COMMAND_ACK; a refusal ends the run with the result named. While a
 request is in flight the runner's lockstep holds the plant back (`Gate`), so that in lockstep
@@ -28,14 +33,14 @@ import contextlib
 from collections.abc import Awaitable, Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from autopilot.core.state import Mode
 from gcs_scripts.link import enum_name
 from gcs_scripts.mission_files import Item
-from sitl.gcs_client import GroundStation
+from sitl.gcs_client import GroundStation, ParamAnswer
 
 COMMAND_TIMEOUT_S = 5.0
 """Wall-clock time to wait for a COMMAND_ACK or the next mission-protocol message (s)."""
@@ -51,6 +56,9 @@ vehicle sends a HEARTBEAT at once when its mode changes, so this only covers a H
 was sent before MISSION_START took effect."""
 
 
+_Answer = TypeVar("_Answer")
+
+
 class ActionRefused(Exception):
     """The vehicle refused (or never answered) something the command line asked for."""
 
@@ -60,26 +68,31 @@ class GcsActions:
     """What the headless ground station asks of the vehicle.
 
     Attributes:
+        params: (name, value) pairs to set first, in order.
         arm: arm the vehicle.
         mode: the mode to set, or None.
         target_depth_m: a depth target (m), or None.
         target_attitude_deg: (roll, pitch) targets (deg), or None.
         mission: the mission's items to upload, arm and start, or None.
         mission_file: the file they came from (for messages).
+        depth_targets_at: (vehicle time s, depth m) pairs: later depth targets, by time.
     """
 
+    params: tuple[tuple[str, float], ...] = ()
     arm: bool = False
     mode: Mode | None = None
     target_depth_m: float | None = None
     target_attitude_deg: tuple[float, float] | None = None
     mission: tuple[Item, ...] | None = None
     mission_file: Path | None = None
+    depth_targets_at: tuple[tuple[float, float], ...] = ()
 
     @property
     def any(self) -> bool:
         """True if there is anything for the ground station to do."""
-        return (self.arm or self.mode is not None or self.target_depth_m is not None
-                or self.target_attitude_deg is not None or self.mission is not None)
+        return (bool(self.params) or self.arm or self.mode is not None
+                or self.target_depth_m is not None or self.target_attitude_deg is not None
+                or self.mission is not None or bool(self.depth_targets_at))
 
 
 class VehicleClock(Protocol):
@@ -103,6 +116,10 @@ class HeadlessGcs(Protocol):
 
     async def command(self, command: int, params: Sequence[float], timeout_s: float) -> int:
         """COMMAND_LONG; returns the ACK's MAV_RESULT. Raises TimeoutError."""
+        ...
+
+    async def set_param(self, name: str, value: float, timeout_s: float) -> ParamAnswer:
+        """PARAM_SET; returns the vehicle's answer. Raises TimeoutError."""
         ...
 
     def send_depth_target(self, depth_m: float) -> None:
@@ -158,6 +175,9 @@ async def fly(gcs: HeadlessGcs, actions: GcsActions, clock: VehicleClock, gate: 
     Raises:
         ActionRefused: the vehicle refused or did not answer; the message says what and why.
     """
+    for name, value in actions.params:
+        await _set_param(gcs, gate, name, value)
+        say(f"parameter {name} = {value:g} set")
     if actions.mission is not None:
         result = await _upload(gcs, actions.mission, clock, gate)
         if result != mavlink.MAV_MISSION_ACCEPTED:
@@ -182,6 +202,11 @@ async def fly(gcs: HeadlessGcs, actions: GcsActions, clock: VehicleClock, gate: 
     if actions.mission is not None:
         await _command(gcs, gate, mavlink.MAV_CMD_MISSION_START, (0, 0), "MISSION_START")
         say(f"mission started at t={clock.t_s:.2f} s")
+    for at_s, depth_m in sorted(actions.depth_targets_at):
+        if clock.t_s < at_s:
+            await clock.wait_until(at_s)
+        gcs.send_depth_target(depth_m)
+        say(f"depth target {depth_m:g} m sent at t={clock.t_s:.2f} s")
 
 
 def _navigates(items: Sequence[Item]) -> bool:
@@ -253,7 +278,7 @@ class MissionWatch:
                           f"items: the vehicle is in {mode}, not AUTO (its STATUSTEXT says why)")
 
 
-async def _answer(request: Awaitable[int]) -> int:
+async def _answer(request: Awaitable[_Answer]) -> _Answer:
     """The vehicle's answer, a silence becoming ActionRefused."""
     try:
         return await request
@@ -267,6 +292,15 @@ async def _command(gcs: HeadlessGcs, gate: Gate, command: int, params: Sequence[
         result = await _answer(gcs.command(command, params, COMMAND_TIMEOUT_S))
     if result != mavlink.MAV_RESULT_ACCEPTED:
         raise ActionRefused(f"{what} refused: {enum_name('MAV_RESULT', result)}")
+
+
+async def _set_param(gcs: HeadlessGcs, gate: Gate, name: str, value: float) -> None:
+    with gate.held():
+        answer = await _answer(gcs.set_param(name, value, COMMAND_TIMEOUT_S))
+    if answer.error is not None:
+        raise ActionRefused(f"PARAM_SET {name}={value:g} refused: "
+                            f"{enum_name('MAV_PARAM_ERROR', answer.error)} (the vehicle's "
+                            f"message says why)")
 
 
 async def _arm(gcs: HeadlessGcs, clock: VehicleClock, gate: Gate) -> None:

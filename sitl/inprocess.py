@@ -31,6 +31,7 @@ stations (`--gcs`), a daemon started by hand, the `.tlog` and the PM records.
 
 from __future__ import annotations
 
+import difflib
 import gc
 import time
 from collections.abc import Callable, Coroutine, Generator, Sequence
@@ -40,6 +41,8 @@ from typing import Any
 import numpy as np
 
 from autopilot.core.autopilot import Autopilot, TickRecord
+from autopilot.core.params import ParamStore, ParamType, default_param_specs
+from autopilot.errors import ParamError
 from autopilot.model.vehicle import load_vehicle
 from autopilot.protocol.gcs_endpoint import GcsEndpoint, VehicleIdentity
 from autopilot.protocol.mcu_link import (
@@ -57,7 +60,7 @@ from gcs_scripts.mission_files import Item
 from sitl.companion import companion_codec, fix_message
 from sitl.faults import FaultyLine
 from sitl.fix_sources import FixSource, fix_source
-from sitl.gcs_client import GcsTimeout, GroundStation
+from sitl.gcs_client import GcsTimeout, GroundStation, ParamAnswer
 from sitl.hardware_faults import HardwareFaultPlan
 from sitl.headless import ActionRefused, Gate, fly
 from sitl.mcu_emulator import McuEmulator
@@ -153,6 +156,15 @@ class InProcessGcs(GroundStation):
         if command not in self.acks:
             raise GcsTimeout(f"no COMMAND_ACK for {enum_name('MAV_CMD', command)}")
         return self.acks.pop(command)
+
+    async def set_param(self, name: str, value: float, timeout_s: float) -> ParamAnswer:
+        """PARAM_SET; returns the vehicle's answer. Raises GcsTimeout without an echo."""
+        self.send_param_set(name, value)
+        self.exchange()
+        answer = self.param_answer(name)
+        if answer is None:
+            raise GcsTimeout(f"no PARAM_VALUE for {name}")
+        return answer
 
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
         """The mission upload protocol; returns the final MAV_MISSION_RESULT. Raises
@@ -548,6 +560,36 @@ def _param_default(autopilot: Autopilot) -> Callable[[str], float]:
     def default(name: str) -> float:
         return autopilot.params.spec(name).default
     return default
+
+
+def check_param(name: str, value: float) -> tuple[str, float]:
+    """One parameter override (`--param`, a scenario's `[params]`), checked before anything
+    starts as the vehicle's parameter store will check its PARAM_SET: the name (any case) in
+    the core's table, the value as the REAL32 it goes out as, within the range and whole for an
+    integer parameter.
+
+    Returns:
+        The parameter's name and the value (an int for an integer parameter).
+
+    Raises:
+        ValueError: the name is unknown (the nearest names suggested) or the value refused.
+    """
+    store = ParamStore(default_param_specs())
+    upper = name.upper()
+    if store.index_of(upper) is None:
+        names = [store.name_at(i) for i in range(store.count())]
+        near = difflib.get_close_matches(upper, names, n=3)
+        hint = f" (did you mean {', '.join(near)}?)" if near else ""
+        raise ValueError(f"no parameter {name!r}{hint}; reefglider-gcs param show lists them")
+    sent = float(np.float32(value))
+    try:
+        stored = store.set(upper, sent)
+    except ParamError as exc:
+        carried = f" (sent as the REAL32 {sent!r})" if sent != value else ""
+        raise ValueError(f"{exc}{carried}") from None
+    if store.spec(upper).type is ParamType.INT32:
+        return upper, int(stored)
+    return upper, float(value)
 
 
 def run(config: RunnerConfig, say: Callable[[str], None]) -> int:

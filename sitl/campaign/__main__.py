@@ -4,6 +4,7 @@ the results. docs/campaigns.md has the whole story; `--help` the options."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -18,14 +19,19 @@ from sitl.campaign.report import (
     draw_figures,
     read_rows,
     summary_lines,
+    table_lines,
 )
 from sitl.campaign.scenario import ScenarioError, load_scenario
+from sitl.cli_args import param_override
 
 EPILOG = """examples:
   reefglider-campaign campaigns/depth_hold.toml -n 200 -o depth_hold.jsonl
   reefglider-campaign campaigns/depth_hold.toml -n 200 -o depth_hold.jsonl --dask-local
   reefglider-campaign campaigns/paper_depth_steps.toml -n 1000 -o steps.jsonl --scheduler tcp://cluster:8786
+  reefglider-campaign campaigns/control_step_0_17_0_58.toml -n 200 -o step-0.jsonl \
+      --param CTRL_TYPE=0                              # one controller, whatever the default
   reefglider-campaign report depth_hold.jsonl          # the table, and depth_hold-*.png
+  reefglider-campaign table step-0.jsonl step-1.jsonl step-2.jsonl   # p50/p95 side by side
   reefglider-campaign compare pool.jsonl dask.jsonl    # the same rows, run by run?
 """
 
@@ -55,6 +61,10 @@ def run_parser() -> argparse.ArgumentParser:
                         help="how many runs")
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="RESULTS.jsonl",
                         help="the results file (JSON Lines, one row per run; replaced)")
+    parser.add_argument("--param", type=param_override, action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="set this parameter in every run, over the scenario's [params] "
+                             "(repeatable; checked as the scenario's are), e.g. CTRL_TYPE=0")
     parser.add_argument("--workers", type=_workers, metavar="K",
                         help="local worker processes (default: one per core)")
     where = parser.add_mutually_exclusive_group()
@@ -99,6 +109,8 @@ def run_campaign(argv: Sequence[str]) -> int:
     except ScenarioError as exc:
         print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
         return 2
+    if args.param:
+        scenario = dataclasses.replace(scenario, params={**scenario.params, **dict(args.param)})
     if not args.output.parent.resolve().is_dir():
         parser.error(f"{args.output}: its directory {args.output.parent} does not exist")
     executor = Executor(workers=args.workers, scheduler=args.scheduler,
@@ -107,6 +119,9 @@ def run_campaign(argv: Sequence[str]) -> int:
     print(f"campaign {scenario.title!r}: {args.runs} runs of {args.scenario} "
           f"({scenario.duration_s:g} s each) on a {executor.describe()}, seed {scenario.seed}, "
           f"rows to {args.output}", flush=True)
+    if scenario.params:
+        print("parameters: " + ", ".join(f"{name}={value:g}"
+                                         for name, value in scenario.params.items()), flush=True)
     rows: list[Row] = []
     bar = _progress(args.runs)
     started = time.perf_counter()
@@ -201,12 +216,47 @@ def compare(argv: Sequence[str]) -> int:
     return 0
 
 
+def table_parser() -> argparse.ArgumentParser:
+    """The command line of `reefglider-campaign table`."""
+    parser = argparse.ArgumentParser(
+        prog="reefglider-campaign table",
+        description="docs/control.md's controller table over the runs of each results file, "
+                    "as one markdown table: a row per figure (the move_* and hold_* metrics), "
+                    "p50 and p95 per file (one file per controller: the same scenario with "
+                    "--param CTRL_TYPE=0, 1, 2), and the runs finished, failed and unsettled.")
+    parser.add_argument("results", type=Path, nargs="+", help="results files (JSON Lines)")
+    return parser
+
+
+def table(argv: Sequence[str]) -> int:
+    args = table_parser().parse_args(list(argv))
+    results = []
+    for path in args.results:
+        try:
+            rows, notes = read_rows(path)
+        except ResultsError as exc:
+            print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
+            return 2
+        for note in notes:
+            print(note, file=sys.stderr)
+        if not rows:
+            print(f"reefglider-campaign: error: {path} holds no rows", file=sys.stderr)
+            return 2
+        results.append((path, rows))
+    for line in table_lines(results):
+        print(line)
+    return 0 if all(row.get("status") == "ok" for _, rows in results for row in rows) else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run a campaign, `report RESULTS` or `compare A B`; the exit status (0 all runs finished
-    or the rows the same, 1 some failed or differ, 2 bad input, 130 interrupted)."""
+    """Run a campaign, `report RESULTS`, `compare A B` or `table A B ...`; the exit status (0
+    all runs finished or the rows the same, 1 some failed or differ, 2 bad input, 130
+    interrupted)."""
     arguments = list(sys.argv[1:] if argv is None else argv)
     if arguments and arguments[0] == "report":
         return report(arguments[1:])
+    if arguments and arguments[0] == "table":
+        return table(arguments[1:])
     if arguments and arguments[0] == "compare":
         return compare(arguments[1:])
     return run_campaign(arguments)

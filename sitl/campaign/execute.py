@@ -29,11 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from autopilot.model.vehicle import load_vehicle
 from sitl import perturb
-from sitl.campaign.metrics import TraceRecorder, compute_metrics
+from sitl.campaign.metrics import TraceRecorder, compute_metrics, depth_move, move_bound_s
 from sitl.campaign.scenario import Scenario
 from sitl.headless import GcsActions
 from sitl.inprocess import InProcessRun
+from sitl.plant import Plant
 from sitl.runner import RunnerConfig
 
 Row = dict[str, Any]
@@ -81,6 +83,8 @@ def replay_command(scenario: Scenario, plant_seed: int, values: dict[str, float]
         argv += ["--vehicle", str(scenario.vehicle_file)]
     if scenario.start_depth_m is not None:
         argv += ["--start-depth", f"{scenario.start_depth_m!r}"]
+    for name, value in scenario.params.items():
+        argv += ["--param", f"{name}={value!r}"]
     if scenario.mission is not None:
         argv += ["--mission", str(scenario.mission)]
     else:
@@ -92,6 +96,8 @@ def replay_command(scenario: Scenario, plant_seed: int, values: dict[str, float]
     if scenario.target_attitude_deg is not None:
         roll, pitch = scenario.target_attitude_deg
         argv += [f"--target-attitude={roll!r},{pitch!r}"]
+    for at_s, depth_m in scenario.depth_targets_at:
+        argv += ["--target-depth-at", f"{at_s!r}:{depth_m!r}"]
     if values:
         argv += ["--perturb", perturb.format_values(values)]
     return shlex.join(argv)
@@ -101,10 +107,11 @@ def _config(scenario: Scenario, plant_seed: int, values: dict[str, float],
             data_dir: Path) -> RunnerConfig:
     plant = perturb.plant_config(values)
     mission = scenario.mission_items
-    actions = GcsActions(arm=mission is None, mode=scenario.mode,
-                         target_depth_m=scenario.target_depth_m,
+    actions = GcsActions(params=tuple(scenario.params.items()), arm=mission is None,
+                         mode=scenario.mode, target_depth_m=scenario.target_depth_m,
                          target_attitude_deg=scenario.target_attitude_deg, mission=mission,
-                         mission_file=scenario.mission)
+                         mission_file=scenario.mission,
+                         depth_targets_at=scenario.depth_targets_at)
     return RunnerConfig(
         speedup=None, seed=plant_seed, duration_s=scenario.duration_s,
         vehicle_file=scenario.vehicle_file, water_density_kg_m3=plant.water_density_kg_m3,
@@ -119,7 +126,8 @@ def run_one(job: Job) -> Row:
     logging.getLogger("autopilot").setLevel(logging.CRITICAL + 1)
     scenario = job.scenario
     seed: dict[str, Any] = {"entropy": job.entropy, "spawn_key": list(job.spawn_key)}
-    row: Row = {"run": job.index, "status": "failed", "seed": seed}
+    row: Row = {"run": job.index, "status": "failed", "seed": seed,
+                "params": dict(scenario.params)}
     try:
         plant_seed, values = draw(job)
         seed["plant_seed"] = plant_seed
@@ -128,10 +136,14 @@ def run_one(job: Job) -> Row:
         total = 0 if scenario.mission_items is None else len(scenario.mission_items)
         recorder = TraceRecorder(total)
         with tempfile.TemporaryDirectory(prefix="reefglider-campaign-") as empty:
-            result = InProcessRun(_config(scenario, plant_seed, values, Path(empty)),
-                                  lambda line: None, tick_log=False, observer=recorder,
+            config = _config(scenario, plant_seed, values, Path(empty))
+            result = InProcessRun(config, lambda line: None, tick_log=False, observer=recorder,
                                   wall_limit_s=scenario.timeout_s).run()
-        metrics = compute_metrics(recorder.trace(), scenario.bands)
+        trace = recorder.trace()
+        move = depth_move(trace, scenario.bands) if scenario.bands.bound else None
+        bound_s = None if move is None else move_bound_s(
+            Plant(load_vehicle(scenario.vehicle_file), config.plant_config()), trace, move)
+        metrics = compute_metrics(trace, scenario.bands, bound_s)
         metrics["mission_items_reached"] = result.items_reached if total else None
         row["status"] = "ok"
         row["end"] = result.reason.value if result.failure is None else result.failure
@@ -145,7 +157,7 @@ def _failed_row(job: Job, error: str) -> Row:
     """A run whose worker died or whose task failed outside `run_one`."""
     return {"run": job.index, "status": "failed",
             "seed": {"entropy": job.entropy, "spawn_key": list(job.spawn_key)},
-            "error": error}
+            "params": dict(job.scenario.params), "error": error}
 
 
 def _ignore_sigint() -> None:

@@ -25,6 +25,19 @@ whose target is at least one band away from where the channel was when it began.
 - mission_complete, mission_time_s: MISSION_CURRENT went past the last item; from the first
   tick in AUTO to that tick.
 - failsafes, failsafe_events: the failsafes that acted (names), and how many times one began.
+
+The controller table's figures (docs/control.md, defined in sitl.moves) for the run's move: its
+last depth step, from its first tick with the vehicle armed (a target set before arming waits
+for it) to its end, with `Bands.depth_m` as the settling band and `Bands.hold_tail_s` as the
+hold's window:
+
+- move_settling_s (None when it never settled), move_overshoot_m, move_max_tilt_deg (largest
+  |roll| or |pitch| from the move's start until settled);
+- move_bound_s, move_settling_ratio: the minimum time of the same rest-to-rest move on the
+  run's own plant (sitl.bound, `move_bound_s`: from rest at the previous target, or floating at
+  the pistons' stroke when the move starts from the surface), and the settling time over it;
+  None unless the scenario asks for it (`bound = true`: seconds of CPU a run);
+- hold_rms_m, hold_moving_fraction, hold_travel_mm_per_min: over the move's last hold_tail_s.
 """
 
 from __future__ import annotations
@@ -39,14 +52,20 @@ from numpy.typing import NDArray
 from autopilot.core.autopilot import TickRecord
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.state import Mode
-from sitl.plant import PlantState
+from sitl.bound import HeaveModel, minimum_time
+from sitl.moves import move_figures
+from sitl.plant import Plant, PlantState
 
 FloatArray = NDArray[np.float64]
 Metric = float | int | bool | None | list[str]
 
 _COLUMNS = ("t_s", "depth_m", "roll_rad", "pitch_rad", "target_depth_m", "target_roll_rad",
             "target_pitch_rad", "mode", "mission_seq", "failsafe_bits", "travel_mm", "moving_s",
-            "energy_j")
+            "energy_j", "armed", "stroke_mm")
+TABLE_METRICS = ("move_settling_s", "move_bound_s", "move_settling_ratio", "move_overshoot_m",
+                 "move_max_tilt_deg", "hold_rms_m", "hold_moving_fraction",
+                 "hold_travel_mm_per_min")
+"""The controller table's figures, in its order (docs/control.md)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,10 +75,14 @@ class Bands:
     Attributes:
         depth_m: the depth band (m).
         angle_deg: the roll and pitch band (deg).
+        hold_tail_s: the table figures' hold window, the move's last seconds (s).
+        bound: compute the move's physical bound (sitl.bound) for the run's plant.
     """
 
     depth_m: float = 0.05
     angle_deg: float = 2.0
+    hold_tail_s: float = 30.0
+    bound: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +99,9 @@ class Trace:
         failsafe_bits: the failsafes acting.
         travel_mm, moving_s, energy_j: the four pistons' totals so far.
         mission_total: the mission's items (0 without one).
+        armed: 1 while the vehicle is armed (None: armed throughout).
+        stroke_mm: the four pistons' mean rod extension (None: not recorded).
+        boot_depth_m: the plant's true depth at tick 0, the zero of depth_m (m).
     """
 
     t_s: FloatArray
@@ -92,6 +118,9 @@ class Trace:
     moving_s: FloatArray
     energy_j: FloatArray
     mission_total: int = 0
+    armed: FloatArray | None = None
+    stroke_mm: FloatArray | None = None
+    boot_depth_m: float = 0.0
 
     @classmethod
     def from_ticks(cls, records: Sequence[TickRecord], states: Sequence[PlantState],
@@ -123,13 +152,17 @@ class TraceRecorder:
             + pistons[3].travel_mm,
             pistons[0].moving_s + pistons[1].moving_s + pistons[2].moving_s + pistons[3].moving_s,
             pistons[0].energy_j + pistons[1].energy_j + pistons[2].energy_j + pistons[3].energy_j,
+            1.0 if record.armed else 0.0,
+            0.25 * (pistons[0].position_mm + pistons[1].position_mm + pistons[2].position_mm
+                    + pistons[3].position_mm),
         ))
 
     def trace(self) -> Trace:
         """What was recorded."""
         table = np.asarray(self._rows, dtype=np.float64).reshape(-1, len(_COLUMNS))
         columns = {name: table[:, index] for index, name in enumerate(_COLUMNS)}
-        return Trace(**columns, mission_total=self._mission_total)
+        return Trace(**columns, mission_total=self._mission_total,
+                     boot_depth_m=self._boot_depth_m or 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -184,12 +217,66 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def compute_metrics(trace: Trace, bands: Bands = Bands()) -> dict[str, Metric]:
+@dataclass(frozen=True, slots=True)
+class DepthMove:
+    """The run's move: its last depth step, from its first armed tick.
+
+    Attributes:
+        start: its first tick (index).
+        end: one past its last tick.
+        target_m: its target (m below the boot depth).
+        previous_m: the submerged target held before it, or None (it starts floating: no target
+            before it, or one within a band of the surface).
+    """
+
+    start: int
+    end: int
+    target_m: float
+    previous_m: float | None
+
+
+def depth_move(trace: Trace, bands: Bands = Bands()) -> DepthMove | None:
+    """The run's last depth step from its first armed tick, or None (no step, never armed)."""
+    segments = _segments(trace.depth_m, trace.target_depth_m, bands.depth_m)
+    steps = [index for index, s in enumerate(segments) if s.is_step]
+    if not steps:
+        return None
+    step = segments[steps[-1]]
+    first = step.start
+    if trace.armed is not None:
+        armed = np.nonzero(trace.armed[step.start:step.end] > 0.5)[0]
+        if not len(armed):
+            return None
+        first = step.start + int(armed[0])
+    before = segments[steps[-1] - 1] if steps[-1] > 0 else None
+    held = (before is not None and before.end == step.start
+            and before.target >= bands.depth_m)  # a target at the surface is floating there
+    return DepthMove(first, step.end, step.target, before.target if held and before else None)
+
+
+def move_bound_s(plant: Plant, trace: Trace, move: DepthMove) -> float | None:
+    """The minimum time of the move's rest-to-rest depth change on the run's plant (s; see the
+    module docstring), or None when the plant cannot make it at rest (sitl.bound says why)."""
+    heave = HeaveModel.from_plant(plant)
+    goal_m = trace.boot_depth_m + move.target_m
+    try:
+        if move.previous_m is not None:
+            return minimum_time(heave, trace.boot_depth_m + move.previous_m, goal_m).time_s
+        stroke = (float(trace.stroke_mm[move.start]) if trace.stroke_mm is not None
+                  else heave.upper_mm)
+        return minimum_time(heave, heave.floating_depth_m(stroke), goal_m, stroke).time_s
+    except ValueError:
+        return None
+
+
+def compute_metrics(trace: Trace, bands: Bands = Bands(),
+                    bound_s: float | None = None) -> dict[str, Metric]:
     """The run's figures (the module docstring defines each); None where one does not apply.
 
     Args:
         trace: the run.
         bands: what counts as settled.
+        bound_s: the move's physical bound (`move_bound_s`), or None.
     """
     t = trace.t_s
     duration = round(float(t[-1] - t[0]), 9) if len(t) else 0.0  # t sums 20 ms steps
@@ -225,6 +312,7 @@ def compute_metrics(trace: Trace, bands: Bands = Bands()) -> dict[str, Metric]:
     metrics["piston_moving_fraction"] = moving / (4.0 * duration) if duration > 0 else 0.0
     metrics["energy_j"] = float(trace.energy_j[-1] - trace.energy_j[0]) if len(t) else 0.0
     metrics.update(_mission(trace))
+    metrics.update(_table(trace, bands, bound_s))
     bits = trace.failsafe_bits.astype(np.int64)
     seen = int(np.bitwise_or.reduce(bits)) if len(bits) else 0
     metrics["failsafes"] = [f.name for f in Failsafe if seen & (1 << f.value)]
@@ -242,3 +330,27 @@ def _mission(trace: Trace) -> dict[str, Metric]:
         return {"mission_complete": False, "mission_time_s": None}
     return {"mission_complete": True,
             "mission_time_s": float(trace.t_s[done[0]] - trace.t_s[auto[0]])}
+
+
+def _table(trace: Trace, bands: Bands, bound_s: float | None) -> dict[str, Metric]:
+    """The controller table's figures of the run's move (the module docstring)."""
+    move = depth_move(trace, bands)
+    if move is None:
+        return dict.fromkeys(TABLE_METRICS)
+    span = slice(move.start, move.end)
+    depth = trace.depth_m[span]
+    tilt = np.degrees(np.maximum(np.abs(trace.roll_rad[span]), np.abs(trace.pitch_rad[span])))
+    figures = move_figures(trace.t_s[span], depth, move.target_m, float(depth[0]), bands.depth_m,
+                           bands.hold_tail_s, trace.travel_mm[span], tilt)
+    settled = math.isfinite(figures.settling_s)
+    return {
+        "move_settling_s": figures.settling_s if settled else None,
+        "move_bound_s": bound_s,
+        "move_settling_ratio": (figures.settling_s / bound_s
+                                if settled and bound_s is not None else None),
+        "move_overshoot_m": figures.overshoot,
+        "move_max_tilt_deg": figures.max_tilt_deg,
+        "hold_rms_m": figures.rms_error,
+        "hold_moving_fraction": figures.moving_fraction,
+        "hold_travel_mm_per_min": figures.travel_mm_per_min,
+    }

@@ -1,5 +1,6 @@
 """A campaign's results: the summary (percentiles per metric, the worst runs with the command
-that replays each alone, the failed runs) and the figures (`reefglider-campaign report`).
+that replays each alone, the failed runs), the figures (`reefglider-campaign report`) and the
+controller table of several results files side by side (`reefglider-campaign table`).
 
 A results file is JSON Lines, one row per run in the order the runs finished (the `run` field
 is the run's number); `read_rows` reads it, a damaged line is reported and skipped.
@@ -16,8 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 Row = dict[str, Any]
+FloatArray = NDArray[np.float64]
 
 METRICS: tuple[tuple[str, str], ...] = (
     ("settling_time_s", "s"),
@@ -30,13 +33,33 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("energy_j", "J"),
     ("mission_time_s", "s"),
     ("failsafe_events", ""),
+    ("move_settling_s", "s"),
+    ("move_bound_s", "s"),
+    ("move_settling_ratio", ""),
+    ("move_overshoot_m", "m"),
+    ("move_max_tilt_deg", "deg"),
+    ("hold_rms_m", "m"),
+    ("hold_moving_fraction", ""),
+    ("hold_travel_mm_per_min", "mm/min"),
 )
 WORST_OF = ("settling_time_s", "rms_depth_error_m", "overshoot_m", "max_roll_error_deg",
-            "max_pitch_error_deg")
+            "max_pitch_error_deg", "move_settling_ratio")
 """The metrics whose worst runs the summary names (larger is worse; an unsettled step is the
 worst settling of all)."""
 PERCENTILES = (5, 50, 95)
 WORST_COUNT = 3
+TABLE_ROWS: tuple[tuple[str, str, float, str], ...] = (
+    ("move_settling_s", "settling", 1.0, "{:.1f} s"),
+    ("move_bound_s", "the physical bound of the same move", 1.0, "{:.1f} s"),
+    ("move_settling_ratio", "settling / bound", 1.0, "{:.2f} x"),
+    ("move_overshoot_m", "overshoot", 100.0, "{:.1f} cm"),
+    ("move_max_tilt_deg", "largest roll/pitch while moving", 1.0, "{:.2f} deg"),
+    ("hold_rms_m", "depth RMS, hold", 1000.0, "{:.1f} mm"),
+    ("hold_moving_fraction", "pistons moving, hold", 100.0, "{:.0f} %"),
+    ("hold_travel_mm_per_min", "piston travel, hold", 1.0, "{:.0f} mm/min"),
+)
+"""docs/control.md's table: (metric, row label, scale, format) in its order."""
+TABLE_PERCENTILES = (50, 95)
 
 
 class ResultsError(ValueError):
@@ -144,7 +167,7 @@ def worst_runs(rows: Sequence[Row], name: str, count: int = WORST_COUNT) -> list
     def badness(row: Row) -> float:
         metrics = row.get("metrics") or {}
         value = metrics.get(name)
-        if name == "settling_time_s" and value is None and metrics.get("unsettled_steps"):
+        if value is None and _never_settled(metrics, name):
             return math.inf
         return float(value) if isinstance(value, int | float) else -math.inf
 
@@ -196,6 +219,79 @@ def summary_lines(rows: Sequence[Row], total: int | None = None) -> list[str]:
         lines.append(f"failed run {row['run']}: {error[-1] if error else 'no error recorded'}")
         if row.get("replay"):
             lines.append(f"  replay: {row['replay']}")
+    return lines
+
+
+def _never_settled(metrics: dict[str, Any], name: str) -> bool:
+    """Whether a settling metric's None is a step (settling_time_s: any step; the move_*
+    ones: the move) that never settled, rather than no step at all."""
+    if name == "settling_time_s":
+        return bool(metrics.get("unsettled_steps"))
+    if name in ("move_settling_s", "move_settling_ratio"):
+        return (metrics.get("move_overshoot_m") is not None
+                and metrics.get("move_settling_s") is None)
+    return False
+
+
+def _table_values(rows: Sequence[Row], name: str) -> FloatArray:
+    """One table metric over the finished runs; an unsettled move counts as +inf settling."""
+    values = []
+    for row in rows:
+        if row.get("status") != "ok":
+            continue
+        metrics = row.get("metrics") or {}
+        value = metrics.get(name)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            values.append(float(value))
+        elif _never_settled(metrics, name):
+            values.append(math.inf)
+    return np.asarray(values, dtype=np.float64)
+
+
+def _percentile(values: FloatArray, p: int) -> float:
+    """numpy's linear percentile, +inf where it reaches into the unsettled runs."""
+    value = float(np.percentile(values, p))
+    return math.inf if math.isnan(value) else value
+
+
+def _label(path: Path, rows: Sequence[Row]) -> str:
+    """A results file's column name: its stem, and the parameters its runs flew with."""
+    params = {json.dumps(row.get("params") or {}, sort_keys=True) for row in rows}
+    if len(params) != 1:
+        return path.stem
+    given = json.loads(params.pop())
+    shown = ", ".join(f"{name}={value:g}" for name, value in given.items())
+    return f"{path.stem} ({shown})" if shown else path.stem
+
+
+def table_lines(results: Sequence[tuple[Path, Sequence[Row]]]) -> list[str]:
+    """docs/control.md's table over the runs of each results file, as markdown: a row per
+    figure, p50 and p95 per file (one file per controller), then the runs finished, failed and
+    unsettled. Percentiles are over the finished runs, an unsettled move counting as the
+    slowest (shown "unsettled" where a percentile reaches it)."""
+    header = ["figure"] + [f"{_label(path, rows)}: p{p}" for path, rows in results
+                           for p in TABLE_PERCENTILES]
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    for name, label, scale, form in TABLE_ROWS:
+        cells = []
+        for _, rows in results:
+            values = _table_values(rows, name)
+            for p in TABLE_PERCENTILES:
+                if not len(values):
+                    cells.append("-")
+                    continue
+                value = _percentile(values, p)
+                cells.append("unsettled" if math.isinf(value) else form.format(scale * value))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    counts = []
+    for _, rows in results:
+        finished = [row for row in rows if row.get("status") == "ok"]
+        unsettled = sum(1 for row in finished
+                        if _never_settled(row.get("metrics") or {}, "move_settling_s"))
+        counts.append(f"{len(finished)} finished, {len(rows) - len(finished)} failed, "
+                      f"{unsettled} unsettled")
+        counts.append("")
+    lines.append("| runs | " + " | ".join(counts) + " |")
     return lines
 
 

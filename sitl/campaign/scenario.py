@@ -7,6 +7,10 @@ of the plant's perturbations (docs/campaigns.md has the format and the shipped e
     timeout_s = 600            # wall-clock limit of each run (a slower one is recorded failed)
     mode = "ALT_HOLD"          # or: mission = "../missions/depth_hold.toml"
     target_depth_m = 0.5
+    depth_targets_at = [[45.0, 0.58]]  # later depth targets: [vehicle time s, depth m], ...
+
+    [params]                   # set over PARAM_SET before anything else, checked at load
+    CTRL_TYPE = 2
 
     [perturb]                  # the keys of reefglider-sitl --perturb (sitl.perturb)
     mass = { normal = [0.0, 2.0] }
@@ -38,6 +42,7 @@ from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import Item, MissionFileError
 from sitl import perturb
 from sitl.campaign.metrics import Bands
+from sitl.inprocess import check_param
 
 DISTRIBUTIONS: dict[str, tuple[int | None, str]] = {
     "normal": (2, "[mean, sd]"),
@@ -46,8 +51,9 @@ DISTRIBUTIONS: dict[str, tuple[int | None, str]] = {
     "choice": (None, "[value, value, ...]"),
 }
 TOP_KEYS = ("title", "seed", "duration_s", "timeout_s", "mission", "mode", "target_depth_m",
-            "target_attitude_deg", "start_depth_m", "vehicle_file", "perturb", "metrics")
-METRIC_KEYS = ("depth_band_m", "angle_band_deg")
+            "depth_targets_at", "target_attitude_deg", "start_depth_m", "vehicle_file",
+            "params", "perturb", "metrics")
+METRIC_KEYS = ("depth_band_m", "angle_band_deg", "hold_tail_s", "bound")
 DEFAULT_TIMEOUT_S = 3600.0
 
 
@@ -101,11 +107,13 @@ class Scenario:
         mission_items: its items, or None.
         mode: the mode to fly, or None (with a mission: AUTO).
         target_depth_m: a depth target, or None.
+        depth_targets_at: later depth targets, (vehicle time s, depth m) by time.
         target_attitude_deg: (roll, pitch) targets, or None.
         start_depth_m: the starting depth, or None (floating).
         vehicle_file: the vehicle file, or None (the packaged one).
+        params: parameters every run sets first (name -> value, checked), in the file's order.
         perturb: the distributions, in sitl.perturb.KEYS order.
-        bands: the metrics' settling bands.
+        bands: the metrics' settling bands and windows.
     """
 
     path: Path
@@ -117,9 +125,11 @@ class Scenario:
     mission_items: tuple[Item, ...] | None = None
     mode: Mode | None = None
     target_depth_m: float | None = None
+    depth_targets_at: tuple[tuple[float, float], ...] = ()
     target_attitude_deg: tuple[float, float] | None = None
     start_depth_m: float | None = None
     vehicle_file: Path | None = None
+    params: dict[str, float] = field(default_factory=dict)
     perturb: dict[str, Distribution] = field(default_factory=dict)
     bands: Bands = Bands()
 
@@ -182,6 +192,7 @@ def load_scenario(path: Path) -> Scenario:
     if mission is None and mode is None:
         raise fail("give a mission (mission = FILE) or a mode (mode = \"ALT_HOLD\", ...)")
     target_depth = _optional_number(data, "target_depth_m", fail, minimum=0.0)
+    later = _depth_targets_at(data, fail)
     start_depth = _optional_number(data, "start_depth_m", fail, minimum=0.0)
     attitude = data.get("target_attitude_deg")
     if attitude is not None:
@@ -202,7 +213,8 @@ def load_scenario(path: Path) -> Scenario:
     return Scenario(
         path=path, title=title, seed=seed, duration_s=duration, timeout_s=timeout,
         mission=mission, mission_items=items, mode=mode, target_depth_m=target_depth,
-        target_attitude_deg=attitude, start_depth_m=start_depth, vehicle_file=vehicle,
+        depth_targets_at=later, target_attitude_deg=attitude, start_depth_m=start_depth,
+        vehicle_file=vehicle, params=_params(data.get("params", {}), fail),
         perturb=_perturbations(data.get("perturb", {}), fail),
         bands=_bands(data.get("metrics", {}), fail))
 
@@ -257,6 +269,36 @@ def _mode(data: Mapping[str, Any], fail: Any) -> Mode | None:
     return Mode[name.upper()]
 
 
+def _depth_targets_at(data: Mapping[str, Any], fail: Any) -> tuple[tuple[float, float], ...]:
+    pairs = data.get("depth_targets_at")
+    if pairs is None:
+        return ()
+    form = "depth_targets_at is a list of [vehicle time s, depth m] pairs, each >= 0"
+    if not isinstance(pairs, list) or not all(
+            isinstance(pair, list) and len(pair) == 2
+            and all(_is_number(v) and v >= 0 for v in pair) for pair in pairs):
+        raise fail(f"{form}, got {pairs!r}", "depth_targets_at")
+    if "mission" in data:
+        raise fail("depth_targets_at is for a mode's depth targets: a mission sets its own",
+                   "depth_targets_at")
+    return tuple(sorted((float(t), float(d)) for t, d in pairs))
+
+
+def _params(table: Any, fail: Any) -> dict[str, float]:
+    if not isinstance(table, dict):
+        raise fail("[params] is a table of NAME = value", "params")
+    checked: dict[str, float] = {}
+    for name, value in table.items():
+        if not _is_number(value):
+            raise fail(f"parameter {name}: a number, got {value!r}", name, "params")
+        try:
+            stored, number = check_param(name, value)
+        except ValueError as exc:
+            raise fail(f"[params] {exc}", name, "params") from None
+        checked[stored] = number
+    return checked
+
+
 def _perturbations(table: Any, fail: Any) -> dict[str, Distribution]:
     if not isinstance(table, dict):
         raise fail("[perturb] is a table of KEY = distribution", "perturb")
@@ -307,4 +349,9 @@ def _bands(table: Any, fail: Any) -> Bands:
                       "metrics")
     angle = _positive(table.get("angle_band_deg", default.angle_deg), "angle_band_deg", fail,
                       "metrics")
-    return Bands(depth_m=depth, angle_deg=angle)
+    tail = _positive(table.get("hold_tail_s", default.hold_tail_s), "hold_tail_s", fail,
+                     "metrics")
+    bound = table.get("bound", default.bound)
+    if not isinstance(bound, bool):
+        raise fail(f"bound is true or false, got {bound!r}", "bound", "metrics")
+    return Bands(depth_m=depth, angle_deg=angle, hold_tail_s=tail, bound=bound)

@@ -1,7 +1,8 @@
 """Core and plant in lockstep, no bytes: the SimulatedMcu's frame -> Autopilot.tick -> apply.
 
 `Loop.run(seconds)` advances both by whole 20 ms ticks and records the truth and the command
-of every tick, from which `settling` works out the figures the closing note reports.
+of every tick, from which `settling` works out the figures the closing note reports (sitl.moves
+defines them, for the campaigns' table metrics too).
 
 Depth here is what the autopilot's depth sensor means: depth below where the pressure sensor
 was at boot (ArduSub zeroes it the same way). The SITL vehicle boots floating at rest, its body
@@ -12,7 +13,6 @@ the targets.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,7 @@ from autopilot.core.autopilot import Autopilot, TickRecord
 from autopilot.core.params import ParamStore, default_param_specs
 from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
+from sitl.moves import MoveFigures, move_figures
 from sitl.plant import Perturbation, PlantConfig
 from sitl.simulated_mcu import SimulatedMcu
 
@@ -32,25 +33,6 @@ PAPER_STEP_BOUND_S = 9.98
 """The minimum time of the paper's step (0.17 m -> 0.58 m, rest to rest, either way within
 0.03 s) on PERTURBED: `reefglider-bound --from 0.17 --to 0.58 --mass-pct 5 --drag-pct -5
 --added-mass-pct 5`; tests/sim/test_bound.py checks it."""
-
-
-@dataclass(frozen=True, slots=True)
-class Settling:
-    """Figures of one set-point segment.
-
-    Attributes:
-        settling_s: time from the segment's start until the error stays within the band, s.
-        overshoot: largest excursion past the target, in the step's direction (>= 0).
-        rms_error: RMS error over the segment's last `tail_s`.
-        max_abs_error: largest |error| over the last `tail_s`.
-        travel_mm_per_min: piston travel (all four) per minute over the last `tail_s`.
-    """
-
-    settling_s: float
-    overshoot: float
-    rms_error: float
-    max_abs_error: float
-    travel_mm_per_min: float
 
 
 class Loop:
@@ -113,8 +95,9 @@ class Loop:
 def settling(
     rows: NDArray[np.float64], column: int, target: float, start: float, band: float,
     tail_s: float,
-) -> Settling:
-    """Settling figures of one column of `rows` (from `Loop.segment`) against `target`.
+) -> MoveFigures:
+    """The figures of one set-point segment (sitl.moves, which defines them) for one column of
+    `rows` (from `Loop.segment`) against `target`.
 
     Args:
         rows: truth rows of the segment.
@@ -124,19 +107,5 @@ def settling(
         band: the settling band (+-).
         tail_s: length of the steady-state window at the segment's end, s.
     """
-    t = rows[:, 0]
-    error = rows[:, column] - target
-    outside = np.nonzero(np.abs(error) > band)[0]
-    settled_at = t[outside[-1] + 1] if len(outside) and outside[-1] + 1 < len(t) else t[0]
-    if len(outside) and outside[-1] + 1 >= len(t):
-        settled_at = math.inf
-    direction = math.copysign(1.0, target - start)
-    tail = t >= t[-1] - tail_s
-    minutes = (t[tail][-1] - t[tail][0]) / 60.0
-    return Settling(
-        settling_s=float(settled_at - t[0]),
-        overshoot=float(max(0.0, np.max(direction * error))),
-        rms_error=float(np.sqrt(np.mean(error[tail] ** 2))),
-        max_abs_error=float(np.max(np.abs(error[tail]))),
-        travel_mm_per_min=float((rows[tail][-1, 4] - rows[tail][0, 4]) / minutes),
-    )
+    return move_figures(rows[:, 0], rows[:, column], target, start, band, tail_s,
+                        travel_mm=rows[:, 4], tilt_deg=np.max(np.abs(rows[:, 2:4]), axis=1))

@@ -12,7 +12,9 @@ horizontal distance.
 
 Figures per move: settling within 3 cm (s), overshoot (cm), depth RMS over the last 30 s of the
 segment (mm), largest |roll| or |pitch| from the move's start until settled (deg), piston travel
-of the four over the last 30 s (mm/min) and the share of those ticks with a piston moving.
+of the four over the last 30 s (mm/min) and the share of those ticks with a piston moving
+(sitl.moves defines them; a campaign's table metrics are the same figures over many plants,
+docs/campaigns.md).
 """
 
 from __future__ import annotations
@@ -88,13 +90,9 @@ def alt_hold_moves(kind: ControllerType) -> list[Move]:
         loop.run(SEGMENT_S)
         rows = loop.segment(t0, t0 + SEGMENT_S)
         figures = settling(rows, 1, target, start, 0.03, tail_s=TAIL_S)
-        moving = rows[rows[:, 0] <= t0 + figures.settling_s]
-        tail = rows[rows[:, 0] >= rows[-1, 0] - TAIL_S]
-        steps = np.diff(tail[:, 4])
         moves.append(Move(
             start, target, figures.settling_s, figures.overshoot, figures.rms_error,
-            float(np.max(np.abs(moving[:, 2:4]))) if len(moving) else 0.0,
-            figures.travel_mm_per_min, 100.0 * float(np.mean(steps > 1e-9)),
+            figures.max_tilt_deg, figures.travel_mm_per_min, 100.0 * figures.moving_fraction,
         ))
     return moves
 
