@@ -73,11 +73,11 @@ class ParamAnswer:
     """The vehicle's answer to a PARAM_SET.
 
     Attributes:
-        value: the value it echoed (the stored one: the old value after a refusal).
+        value: the value it echoed (the stored one), or None (a refusal answered first).
         error: the PARAM_ERROR's MAV_PARAM_ERROR code when it refused, else None.
     """
 
-    value: float
+    value: float | None
     error: int | None
 
 
@@ -193,10 +193,11 @@ class GroundStation:
             mavlink.MAV_PARAM_TYPE_REAL32))
 
     def param_answer(self, name: str) -> ParamAnswer | None:
-        """The vehicle's answer to the last PARAM_SET of `name`, or None until its echo."""
-        if name not in self.param_values:
+        """The vehicle's answer to the last PARAM_SET of `name` (its PARAM_ERROR, or the echo
+        of the stored value), or None until one came."""
+        if name not in self.param_values and name not in self.param_errors:
             return None
-        return ParamAnswer(self.param_values[name], self.param_errors.get(name))
+        return ParamAnswer(self.param_values.get(name), self.param_errors.get(name))
 
     def start_upload(self, items: Sequence[Item]) -> MissionUpload:
         """MISSION_COUNT for `items`; the vehicle's requests are answered as they come."""
@@ -381,15 +382,17 @@ class GcsClient(GroundStation):
         return self.acks.pop(command)
 
     async def set_param(self, name: str, value: float, timeout_s: float) -> ParamAnswer:
-        """PARAM_SET, then wait for the echoed PARAM_VALUE.
+        """PARAM_SET, then wait for the echoed PARAM_VALUE (or a PARAM_ERROR).
 
         Raises:
             GcsTimeout: no echo within timeout_s (wall clock).
         """
         self.send_param_set(name, value)
-        if not await self._until(lambda: name in self.param_values, timeout_s):
+        if not await self._until(lambda: self.param_answer(name) is not None, timeout_s):
             raise GcsTimeout(f"no PARAM_VALUE for {name} within {timeout_s:g} s")
-        return ParamAnswer(self.param_values[name], self.param_errors.get(name))
+        answer = self.param_answer(name)
+        assert answer is not None, "waited for"
+        return answer
 
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:
         """The mission upload protocol: MISSION_COUNT, an item per request, the final ACK.

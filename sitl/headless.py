@@ -126,6 +126,10 @@ class HeadlessGcs(Protocol):
         """A depth set point (no answer)."""
         ...
 
+    async def synchronise(self, timeout_s: float) -> bool:
+        """True once everything sent so far has been handled (False: no answer in time)."""
+        ...
+
     def send_attitude_target(self, roll_deg: float, pitch_deg: float) -> None:
         """A roll and pitch set point (no answer)."""
         ...
@@ -206,6 +210,10 @@ async def fly(gcs: HeadlessGcs, actions: GcsActions, clock: VehicleClock, gate: 
         if clock.t_s < at_s:
             await clock.wait_until(at_s)
         gcs.send_depth_target(depth_m)
+        with gate.held():  # in lockstep, handled before the next frame, as in every run
+            if not await gcs.synchronise(COMMAND_TIMEOUT_S):
+                raise ActionRefused(f"the depth target {depth_m:g} m was not answered within "
+                                    f"{COMMAND_TIMEOUT_S:g} s (TIMESYNC)")
         say(f"depth target {depth_m:g} m sent at t={clock.t_s:.2f} s")
 
 

@@ -157,13 +157,18 @@ class InProcessGcs(GroundStation):
             raise GcsTimeout(f"no COMMAND_ACK for {enum_name('MAV_CMD', command)}")
         return self.acks.pop(command)
 
+    async def synchronise(self, timeout_s: float) -> bool:
+        """Everything sent so far delivered and answered (at once, in process): True."""
+        self.exchange()
+        return True
+
     async def set_param(self, name: str, value: float, timeout_s: float) -> ParamAnswer:
         """PARAM_SET; returns the vehicle's answer. Raises GcsTimeout without an echo."""
         self.send_param_set(name, value)
         self.exchange()
         answer = self.param_answer(name)
         if answer is None:
-            raise GcsTimeout(f"no PARAM_VALUE for {name}")
+            raise GcsTimeout(f"no PARAM_VALUE or PARAM_ERROR for {name}")
         return answer
 
     async def upload_mission(self, items: Sequence[Item], timeout_s: float) -> int:

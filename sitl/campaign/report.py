@@ -191,7 +191,7 @@ def summary_lines(rows: Sequence[Row], total: int | None = None) -> list[str]:
     if failsafes:
         lines.append("failsafes (runs): " + ", ".join(f"{name} {n}"
                                                      for name, n in failsafes.most_common()))
-    header = f"{'metric':<26}{'n':>5}{'none':>6}" + "".join(f"{'p' + str(p):>11}"
+    header = f"{'metric':<34}{'n':>5}{'none':>6}" + "".join(f"{'p' + str(p):>11}"
                                                           for p in PERCENTILES)
     header += f"{'mean':>11}{'min':>11}{'max':>11}"
     table = [header]
@@ -201,7 +201,7 @@ def summary_lines(rows: Sequence[Row], total: int | None = None) -> list[str]:
             continue
         label = f"{name} ({unit})" if unit else name
         cells = "".join(f"{value:>11.4g}" for _, value in summary.percentiles)
-        table.append(f"{label:<26}{summary.count:>5}{summary.missing:>6}{cells}"
+        table.append(f"{label:<34}{summary.count:>5}{summary.missing:>6}{cells}"
                      f"{summary.mean:>11.4g}{summary.minimum:>11.4g}{summary.maximum:>11.4g}")
     if len(table) > 1:
         lines += table

@@ -1,14 +1,17 @@
 """Campaigns end to end: a small campaign through the process pool and a Dask LocalCluster
 gives the same rows, a failing or slow run is a failed row and the campaign goes on, Ctrl-C
-keeps the rows written, and `report` prints the table and draws the figures."""
+keeps the rows written, `report` prints the table and draws the figures, a scenario's parameters
+(and --param's) are flown and recorded, and `table` sets controllers side by side."""
 
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import pytest
 
+from sitl.__main__ import build_parser as sitl_parser
 from sitl.campaign.__main__ import main
 from sitl.campaign.execute import Executor, Row, draw, execute, jobs, run_one
 from sitl.campaign.scenario import load_scenario
@@ -145,3 +148,67 @@ def test_report_prints_the_table_and_draws_the_figures(
     for name in ("r-histograms.png", "r-scatter.png"):
         png = tmp_path / name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+
+
+def test_a_scenario_s_params_are_flown_recorded_and_replayed(tmp_path: Path) -> None:
+    text = SMALL.replace("duration_s = 3", "duration_s = 8") + "\n[params]\nCTRL_TYPE = 0\n"
+    paper = load_scenario(_scenario(tmp_path, text))
+    cascade = load_scenario(_scenario(tmp_path, text.replace("CTRL_TYPE = 0", "CTRL_TYPE = 2")))
+    rows = [run_one(jobs(scenario, 1)[0]) for scenario in (paper, cascade)]
+    assert [row["status"] for row in rows] == ["ok", "ok"], rows
+    assert [row["params"] for row in rows] == [{"CTRL_TYPE": 0}, {"CTRL_TYPE": 2}]
+    # The same plant (the same seed and draws), another controller: another flight.
+    assert rows[0]["perturbation"] == rows[1]["perturbation"]
+    assert rows[0]["metrics"]["piston_travel_mm"] != rows[1]["metrics"]["piston_travel_mm"]
+    assert " --param CTRL_TYPE=2 " in rows[1]["replay"]
+    args = sitl_parser().parse_args(shlex.split(rows[1]["replay"])[1:])
+    assert args.param == [("CTRL_TYPE", 2)] and args.in_process
+
+
+def test_param_overrides_the_scenario_for_every_run(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = SMALL.replace('target_depth_m = 0.3', 'target_depth_m = 0.3\n'
+                         'depth_targets_at = [[2.5, 0.1]]') + "\n[params]\nCTRL_TYPE = 2\n"
+    out = tmp_path / "r.jsonl"
+    assert main([str(_scenario(tmp_path, text)), "-n", "2", "-o", str(out), "--workers", "1",
+                 "--param", "CTRL_TYPE=0", "--param", "HOLD_DBAND=0.02"]) == 0
+    assert "parameters: CTRL_TYPE=0, HOLD_DBAND=0.02" in capsys.readouterr().out
+    for row in _rows(out):
+        assert row["params"] == {"CTRL_TYPE": 0, "HOLD_DBAND": 0.02}
+        assert "--param CTRL_TYPE=0 --param HOLD_DBAND=0.02" in row["replay"]
+        assert "--target-depth-at 2.5:0.1" in row["replay"]
+        assert row["metrics"]["move_overshoot_m"] is not None  # the later target, a move
+
+
+def _table_row(run: int, ctrl: int, settling: float | None, status: str = "ok") -> Row:
+    metrics = {"move_settling_s": settling, "move_bound_s": 10.0,
+               "move_settling_ratio": None if settling is None else settling / 10.0,
+               "move_overshoot_m": 0.01 * run, "move_max_tilt_deg": 0.5,
+               "hold_rms_m": 0.002, "hold_moving_fraction": 0.25,
+               "hold_travel_mm_per_min": 40.0}
+    return {"run": run, "status": status, "params": {"CTRL_TYPE": ctrl},
+            **({"metrics": metrics} if status == "ok" else {"error": "boom"})}
+
+
+def test_table_puts_each_controller_s_percentiles_side_by_side(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a, b = tmp_path / "ctrl0.jsonl", tmp_path / "ctrl2.jsonl"
+    a.write_text("".join(json.dumps(_table_row(run, 0, 20.0 + run)) + "\n"
+                         for run in range(5)), encoding="utf-8")
+    b_rows = [_table_row(run, 2, 11.0) for run in range(19)] + [_table_row(19, 2, None)]
+    b.write_text("".join(json.dumps(row) + "\n" for row in b_rows), encoding="utf-8")
+    assert main(["table", str(a), str(b)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == ("| figure | ctrl0 (CTRL_TYPE=0): p50 | ctrl0 (CTRL_TYPE=0): p95 | "
+                        "ctrl2 (CTRL_TYPE=2): p50 | ctrl2 (CTRL_TYPE=2): p95 |")
+    # p95 of 19 settled runs and one that never settled reaches into the unsettled one.
+    assert "| settling | 22.0 s | 23.8 s | 11.0 s | unsettled |" in lines
+    assert "| settling / bound | 2.20 x | 2.38 x | 1.10 x | unsettled |" in lines
+    assert "| overshoot | 2.0 cm | 3.8 cm | 9.5 cm | 18.1 cm |" in lines
+    assert "| depth RMS, hold | 2.0 mm | 2.0 mm | 2.0 mm | 2.0 mm |" in lines
+    assert "| pistons moving, hold | 25 % | 25 % | 25 % | 25 % |" in lines
+    assert lines[-1] == ("| runs | 5 finished, 0 failed, 0 unsettled |  | "
+                         "20 finished, 0 failed, 1 unsettled |  |")
+    a.write_text(a.read_text() + json.dumps(_table_row(5, 0, None, "failed")) + "\n")
+    assert main(["table", str(a)]) == 1  # a failed run: the table is not the done one
+    assert "| runs | 5 finished, 1 failed, 0 unsettled |  |" in capsys.readouterr().out

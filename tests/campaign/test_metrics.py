@@ -1,4 +1,4 @@
-"""compute_metrics on traces whose figures are known by construction."""
+"""compute_metrics and sitl.moves on traces whose figures are known by construction."""
 
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ import pytest
 
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.state import Mode
-from sitl.campaign.metrics import Bands, Trace, compute_metrics
+from sitl.campaign.metrics import TABLE_METRICS, Bands, Trace, compute_metrics
+from sitl.moves import move_figures
+from tests.closed_loop.harness import settling
 
 
 def _trace(depth: np.ndarray, target: np.ndarray, **overrides: np.ndarray) -> Trace:
@@ -72,3 +74,68 @@ def test_roll_error_failsafes_and_the_mission() -> None:
     assert metrics["failsafes"] == ["LEAK"] and metrics["failsafe_events"] == 2
     assert metrics["mission_complete"] is True
     assert metrics["mission_time_s"] == pytest.approx(10.0)
+
+
+def test_the_table_figures_of_the_last_step_from_its_first_armed_tick() -> None:
+    # 0 -> 0.17 m (a step), then from 10 s 0.17 -> 0.58 m: the move. Armed from 1 s on, so the
+    # first step waits for it; the move's figures are the second step's only.
+    t = np.arange(2501) * 0.02  # 50 s
+    first = np.clip(0.17 * (t - 1.0) / 4.0, 0.0, 0.17)
+    ramp = np.clip(0.41 * (t - 10.0) / 8.0, 0.0, 0.41)  # reaches 0.55 m (within 3 cm) at 17.4 s
+    bump = 0.01 * np.exp(-((t - 19.0) / 0.5) ** 2)  # 1 cm past the target at 19 s
+    depth = np.where(t < 10.0, first, 0.17 + ramp + bump)
+    target = np.where(t < 10.0, 0.17, 0.58)
+    roll = np.where((t > 12.0) & (t < 13.0), math.radians(0.8), 0.0)  # while moving
+    pitch = np.where(t > 40.0, math.radians(2.0), 0.0)  # after settling: not counted
+    # 2 mm/s from 30 s to 45 s, then still: 30 mm over the last 20 s, moving 3/4 of them.
+    travel = np.where(t < 30.0, 0.0, (t - 30.0) * 2.0)
+    travel[t >= 45.0] = travel[np.searchsorted(t, 45.0)]
+    armed = (t >= 1.0).astype(float)
+    trace = _trace(depth, target, roll_rad=roll, pitch_rad=pitch, travel_mm=travel,
+                   armed=armed)
+    metrics = compute_metrics(trace, Bands(depth_m=0.03, hold_tail_s=20.0), bound_s=7.4)
+    entered = t[np.nonzero(np.abs(depth - 0.58) > 0.03)[0][-1] + 1]
+    assert entered == pytest.approx(17.42, abs=0.02)
+    assert metrics["move_settling_s"] == pytest.approx(entered - 10.0)
+    assert metrics["move_bound_s"] == 7.4
+    assert metrics["move_settling_ratio"] == pytest.approx((entered - 10.0) / 7.4)
+    assert metrics["move_overshoot_m"] == pytest.approx(0.01, abs=1e-4)
+    assert metrics["move_max_tilt_deg"] == pytest.approx(0.8)
+    tail = t >= t[-1] - 20.0
+    error = depth[tail] - 0.58
+    assert metrics["hold_rms_m"] == pytest.approx(math.sqrt(np.mean(error**2)))
+    assert metrics["hold_travel_mm_per_min"] == pytest.approx(30.0 / 20.0 * 60.0)
+    moving = np.mean(np.diff(travel[tail]) > 1e-9)
+    assert metrics["hold_moving_fraction"] == pytest.approx(moving)
+    assert moving == pytest.approx(0.75, abs=0.01)
+    # The existing figure counts both steps from their segments' first ticks.
+    assert metrics["settling_time_s"] == pytest.approx(entered - 10.0)
+
+
+def test_a_move_that_never_settles_and_a_run_without_a_step() -> None:
+    t = np.arange(500) * 0.02
+    metrics = compute_metrics(_trace(0.1 * t / t[-1], np.full(500, 0.5)), Bands(depth_m=0.03))
+    assert metrics["move_settling_s"] is None and metrics["move_settling_ratio"] is None
+    assert metrics["move_overshoot_m"] == 0.0 and metrics["move_bound_s"] is None
+    still = compute_metrics(_trace(np.zeros(500), np.zeros(500)))
+    assert all(still[name] is None for name in TABLE_METRICS)
+    never_armed = compute_metrics(_trace(np.zeros(500), np.full(500, 0.5),
+                                         armed=np.zeros(500)))
+    assert all(never_armed[name] is None for name in TABLE_METRICS)
+
+
+def test_the_figures_match_the_closed_loop_harness_definition() -> None:
+    # sitl.moves is what tests/closed_loop/harness.settling computes: one definition.
+    rows = np.zeros((1500, 5))
+    rows[:, 0] = 5.0 + np.arange(1500) * 0.02
+    rows[:, 1] = 0.5 * (1.0 - np.exp(-(rows[:, 0] - 5.0) / 4.0))
+    rows[:, 2] = np.where(rows[:, 0] < 8.0, 0.3, -0.1)
+    rows[:, 4] = np.cumsum(np.where(np.arange(1500) % 4 == 0, 0.5, 0.0))
+    figures = settling(rows, 1, 0.5, 0.0, 0.03, tail_s=10.0)
+    direct = move_figures(rows[:, 0], rows[:, 1], 0.5, 0.0, 0.03, 10.0, rows[:, 4],
+                          np.max(np.abs(rows[:, 2:4]), axis=1))
+    assert figures == direct
+    assert figures.settling_s == pytest.approx(-4.0 * math.log(0.06), abs=0.02)
+    assert figures.max_tilt_deg == 0.3 and figures.overshoot == 0.0
+    assert figures.moving_fraction == pytest.approx(0.25, abs=0.01)
+    assert figures.travel_mm_per_min == pytest.approx(0.5 / 4 / 0.02 * 60.0, rel=0.01)

@@ -29,6 +29,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
         self.gate: Gate | None = None
         self.peer: tuple[str, int] | None = None
         self.mission_started = asyncio.Event()
+        self.params: dict[str, float] = {"CTRL_TYPE": 1.0, "HOLD_DBAND": 0.01}
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport  # type: ignore[assignment]
@@ -85,3 +86,28 @@ class FakeVehicle(asyncio.DatagramProtocol):
             self.log.append(f"DEPTH {-message.alt:g}")
         elif kind == "SET_ATTITUDE_TARGET":
             self.log.append("ATTITUDE")
+        elif kind == "PARAM_SET":
+            self._param_set(message, addr)
+        elif kind == "TIMESYNC" and message.tc1 == 0:
+            self.log.append("TIMESYNC")
+            self.send(mavlink.MAVLink_timesync_message(1, message.ts1), addr)
+
+    def _param_set(self, message: Any, addr: tuple[str, int]) -> None:
+        """Stores any value of a known parameter but refuses values above 1 as the daemon does
+        (PARAM_ERROR, then the old value echoed, then the reason); an unknown name gets
+        PARAM_ERROR DOES_NOT_EXIST and no echo."""
+        name = message.param_id.split("\0", 1)[0]
+        self.log.append(f"PARAM_SET {name} {message.param_value:g}")
+        if name not in self.params:
+            self.send(mavlink.MAVLink_param_error_message(
+                255, 190, name.encode(), -1, mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST), addr)
+            return
+        if message.param_value > 1.0:
+            self.send(mavlink.MAVLink_param_error_message(
+                255, 190, name.encode(), 0, mavlink.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE), addr)
+            self.send(mavlink.MAVLink_statustext_message(4, f"{name}: too big".encode()), addr)
+        else:
+            self.params[name] = message.param_value
+        self.send(mavlink.MAVLink_param_value_message(
+            name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32, len(self.params),
+            0), addr)

@@ -11,6 +11,7 @@ from autopilot.core.state import Mode
 from sitl.__main__ import build_parser, config_from_args
 from sitl.environment import parse_water_density
 from sitl.runner import DEFAULT_GCS_URL, DaemonChoice, RunnerConfig, daemon_argv
+from tests.sitl_runner.runner_process import ROOT
 
 
 def _config(*argv: str) -> RunnerConfig:
@@ -37,7 +38,9 @@ def test_every_option_lands_in_the_config() -> None:
         "--start-depth", "2", "--truth", "t.csv", "--link-garbage", "40", "--link-drop", "0.1",
         "--link-latency", "30", "--gcs", "udpin:0.0.0.0:14550", "--gcs", "tcpin:0.0.0.0:5760",
         "--data-dir", "d", "--log-dir", "l", "--sysid", "7", "--arm", "--mode", "alt_hold",
-        "--target-depth", "0.5", "--target-attitude=-3,12")
+        "--target-depth", "0.5", "--target-attitude=-3,12", "--param", "ctrl_type=0",
+        "--param", "HOLD_DBAND=0.03", "--target-depth-at", "40:0.58", "--target-depth-at",
+        "20:0.3")
     assert config.speedup is None
     assert config.seed == 9
     assert config.duration_ticks == 625
@@ -52,6 +55,8 @@ def test_every_option_lands_in_the_config() -> None:
     assert config.actions.mode is Mode.ALT_HOLD
     assert config.actions.target_depth_m == 0.5
     assert config.actions.target_attitude_deg == (-3.0, 12.0)
+    assert config.actions.params == (("CTRL_TYPE", 0), ("HOLD_DBAND", 0.03))
+    assert config.actions.depth_targets_at == ((40.0, 0.58), (20.0, 0.3))
 
 
 def test_open_loop_and_water_density_number() -> None:
@@ -67,7 +72,8 @@ def test_open_loop_and_water_density_number() -> None:
     ["--open-loop", "50,50,50,120"], ["--no-autopilot", "--open-loop", "50,50,50,50"],
     ["--water", "brackish"], ["--water", "2000"], ["--link-drop", "2"], ["--mode", "LOITER"],
     ["--target-attitude", "5"], ["--sysid", "0"], ["--duration", "-1"],
-    ["--log-file-mb", "0.5"], ["--log-max-mb", "lots"],
+    ["--log-file-mb", "0.5"], ["--log-max-mb", "lots"], ["--target-depth-at", "40"],
+    ["--target-depth-at", "-1:0.5"],
 ])
 def test_bad_values_exit_2_with_a_message(argv: list[str],
                                           capsys: pytest.CaptureFixture[str]) -> None:
@@ -75,6 +81,28 @@ def test_bad_values_exit_2_with_a_message(argv: list[str],
         _config(*argv)
     assert exit_info.value.code == 2
     assert "error:" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("param", "message"), [
+    ("CTRL_TYPE=3", "argument --param: CTRL_TYPE: 3 outside 0..2"),
+    ("CTRL_TYPE=1.5", "argument --param: CTRL_TYPE: 1.5 is not an integer"),
+    ("HOLD_DBAND=0.5", "argument --param: HOLD_DBAND: 0.5 outside 0..0.2 m"),
+    ("CTRL_TYP=1", "no parameter 'CTRL_TYP' (did you mean CTRL_TYPE?)"),
+    ("CTRL_TYPE", "give NAME=VALUE"),
+    ("CTRL_TYPE=two", "'two' is not a number"),
+])
+def test_a_parameter_is_checked_before_anything_starts(
+        param: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        _config("--param", param)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_later_depth_targets_are_a_mode_s_not_a_mission_s() -> None:
+    with pytest.raises(ValueError, match="--target-depth-at is for a mode's depth targets"):
+        _config("--mission", str(ROOT / "missions" / "depth_hold.toml"), "--target-depth-at",
+                "40:0.58")
 
 
 def test_open_loop_with_link_faults_is_refused() -> None:

@@ -104,6 +104,56 @@ def test_a_refused_mode_ends_the_script_with_the_result_named() -> None:
         asyncio.run(scenario())
 
 
+def test_parameters_are_set_first_and_later_depth_targets_go_at_their_time() -> None:
+    async def scenario() -> tuple[FakeVehicle, list[str], FakeClock]:
+        vehicle = FakeVehicle()
+        client, _ = await _connected(vehicle, [])
+        gate = Gate()
+        vehicle.gate = gate
+        said: list[str] = []
+        clock = FakeClock()
+        actions = GcsActions(params=(("CTRL_TYPE", 0), ("HOLD_DBAND", 0.03)), arm=True,
+                             mode=Mode.ALT_HOLD, target_depth_m=0.17,
+                             depth_targets_at=((45.0, 0.58), (50.0, 0.3)))
+        await fly(client, actions, clock, gate, said.append)
+        await asyncio.sleep(0)
+        client.close()
+        return vehicle, said, clock
+
+    vehicle, said, clock = asyncio.run(scenario())
+    assert vehicle.log == ["PARAM_SET CTRL_TYPE 0", "PARAM_SET HOLD_DBAND 0.03",
+                           "MAV_CMD_DO_SET_MODE 1 2", "DEPTH 0.17",
+                           "MAV_CMD_COMPONENT_ARM_DISARM 1 0", "DEPTH 0.58", "TIMESYNC",
+                           "DEPTH 0.3", "TIMESYNC"]
+    assert vehicle.params["CTRL_TYPE"] == 0.0
+    # Held, as a command is; a later target until the vehicle has answered what came before.
+    assert ("PARAM_SET", True) in vehicle.gate_closed_while_handling
+    assert ("TIMESYNC", True) in vehicle.gate_closed_while_handling
+    assert said[:2] == ["parameter CTRL_TYPE = 0 set", "parameter HOLD_DBAND = 0.03 set"]
+    assert "depth target 0.58 m sent at t=45.00 s" in said and clock.t_s == 50.0
+
+
+@pytest.mark.parametrize(("name", "value", "error"), [
+    ("HOLD_DBAND", 5.0, "MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE"),
+    ("NOPE", 0.0, "MAV_PARAM_ERROR_DOES_NOT_EXIST"),
+])
+def test_a_refused_parameter_ends_the_script_before_anything_else(
+        name: str, value: float, error: str) -> None:
+    vehicle = FakeVehicle()
+
+    async def scenario() -> None:
+        client, _ = await _connected(vehicle, [])
+        try:
+            await fly(client, GcsActions(params=((name, value),), arm=True), FakeClock(),
+                      Gate(), lambda line: None)
+        finally:
+            client.close()
+
+    with pytest.raises(ActionRefused, match=error):
+        asyncio.run(scenario())
+    assert vehicle.log == [f"PARAM_SET {name} {value:g}"]
+
+
 def test_arming_refused_for_the_whole_retry_window_is_reported() -> None:
     async def scenario() -> None:
         client, _ = await _connected(FakeVehicle(refuse_arm=1000), [])

@@ -4,6 +4,7 @@ tick logs, for every mode and the paper's four missions."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -67,6 +68,23 @@ def test_alt_hold_in_process_writes_the_pty_lockstep_files_byte_for_byte(
     # ... and the vehicle did something that could have differed: armed, pistons moving.
     last = truth.decode().strip().splitlines()[-1].split(",")
     assert any(abs(float(mm) - 50.0) > 0.5 for mm in last[-4:])
+
+
+def test_parameters_and_later_targets_are_the_same_in_process_and_through_the_daemon(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    options = ("--duration", "6", "--seed", "5", "--param", "CTRL_TYPE=0", "--param",
+               "hold_dband=0.03", "--arm", "--mode", "ALT_HOLD", "--target-depth", "0.4",
+               "--target-depth-at", "4:0.1")
+    out = _in_process(tmp_path / "in", capsys, *options)
+    pty = _pty(tmp_path / "pty", *options)
+    for said in (out, pty):
+        assert "parameter CTRL_TYPE = 0 set" in said and "parameter HOLD_DBAND = 0.03 set" in said
+        assert "depth target 0.1 m sent at t=4.00 s" in said
+    assert _files(tmp_path / "in") == _files(tmp_path / "pty")
+    # A PARAM_SET: the daemon stores it in its data directory; in process nothing is written.
+    stored = json.loads((tmp_path / "pty" / "data" / "params.json").read_text())["params"]
+    assert stored["CTRL_TYPE"] == 0 and stored["HOLD_DBAND"] == pytest.approx(0.03)
+    assert not (tmp_path / "in" / "data" / "params.json").exists()
 
 
 def test_a_mission_ends_at_the_same_tick_in_process_and_through_the_daemon(
