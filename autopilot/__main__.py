@@ -31,6 +31,7 @@ from autopilot.runtime.config import (
     parse_log_max_mb,
     parse_log_rate,
     parse_mcu_timeout,
+    parse_realtime_priority,
     parse_serial_spec,
     parse_system_id,
 )
@@ -108,6 +109,11 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                         type=_argument(parse_log_rate),
                         help="log download over MAVLink, per ground station "
                              "(default: %(default)g kB/s)")
+    parser.add_argument("--realtime", metavar="PRIORITY", type=_argument(parse_realtime_priority),
+                        help="run the control loop on SCHED_FIFO at this priority, 1..99, ahead "
+                             "of every normal process (needs CAP_SYS_NICE or LimitRTPRIO; "
+                             "refused: said in the log, and it runs at normal priority; "
+                             "default: the normal policy)")
     args = parser.parse_args(list(argv))
     serial: SerialSpec = args.serial
     if serial.device == "auto":
@@ -124,7 +130,8 @@ def parse_args(argv: Sequence[str], environ: Mapping[str, str]) -> Config:
                   vehicle_file=args.vehicle, system_id=args.sysid,
                   mcu_timeout_s=args.mcu_timeout, signing_key_file=args.signing_key,
                   log_max_mb=args.log_max_mb, log_file_mb=file_mb,
-                  log_rate_kb_s=args.log_rate, vehicle_overlays=tuple(args.vehicle_overlay))
+                  log_rate_kb_s=args.log_rate, vehicle_overlays=tuple(args.vehicle_overlay),
+                  realtime_priority=args.realtime)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -14,6 +14,7 @@ daemon shares the machine.
 Usage:
     python bench/gcs_flood.py                      # 30 s settle, 60 s baseline, 120 s flood
     python bench/gcs_flood.py --flood 600          # the 10-minute version
+    python bench/gcs_flood.py --realtime 12        # the daemon on SCHED_FIFO, as on the vehicle
 """
 
 from __future__ import annotations
@@ -115,6 +116,8 @@ def main() -> int:
     parser.add_argument("--baseline", type=float, default=60.0)
     parser.add_argument("--flood", type=float, default=120.0)
     parser.add_argument("--rate", type=float, default=1000.0, help="messages per second")
+    parser.add_argument("--realtime", metavar="PRIORITY",
+                        help="the daemon on SCHED_FIFO at this priority (its --realtime)")
     args = parser.parse_args()
     rng = random.Random(14)
     with tempfile.TemporaryDirectory() as tmp:
@@ -122,7 +125,8 @@ def main() -> int:
         client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         vehicle = SitlVehicle(run / "data", run / "logs", (
             "--arm", "--mode", "ALT_HOLD", "--target-depth", str(TARGET_DEPTH_M),
-            "--start-depth", str(TARGET_DEPTH_M)))
+            "--start-depth", str(TARGET_DEPTH_M),
+            *(() if args.realtime is None else ("--realtime", args.realtime))))
         try:
             client.bind(("127.0.0.1", vehicle.client_port))
             vehicle.wait_heartbeat()
@@ -164,7 +168,8 @@ def main() -> int:
     print(f"flood: {sum(sent)} packets in {args.flood:.0f} s "
           f"({sum(sent) / args.flood:.0f}/s; valid {sent[0]}, malformed {sent[1]}, "
           f"random {sent[2]}) on {len(targets)} endpoints; runner exit status {status}")
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; daemon "
+          f"{'SCHED_FIFO ' + args.realtime if args.realtime else 'at normal priority'}")
     for name, figures in (("baseline", base), ("flood", flood)):
         print(f"{name:9s} " + " ".join(f"{key}={value:.1f}" if isinstance(value, float)
                                        else f"{key}={value}" for key, value in figures.items()))

@@ -20,6 +20,10 @@ starts uncalibrated, and this measures the loop, not the pre-arm checks).
   real-time run; the smaller median of the two). The daemon's CPU per tick and its latencies
   are printed also as multiples of it.
 
+`--realtime PRIORITY` starts the real-time run's daemon with `--realtime PRIORITY` (SCHED_FIFO,
+as deploy/reefglider-autopilot.service runs it on the vehicle), so that what the figures show
+is the daemon's work rather than the machine's other load.
+
 `--profile FILE` runs the daemon under pyinstrument and writes its text profile to FILE when
 the daemon exits (the figures of such a run include the profiler's overhead).
 
@@ -28,6 +32,7 @@ Usage:
     python bench/loop.py --minutes 2
     python bench/loop.py --smoke         # a few seconds of each; for tests/bench/
     python bench/loop.py --minutes 1 --profile daemon-profile.txt
+    python bench/loop.py --realtime 12   # as the vehicle runs it
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ import tempfile
 import threading
 import time
 import tty
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -186,7 +192,8 @@ class GroundStation(threading.Thread):
 class Daemon:
     """The daemon subprocess on `pty`, sending to `gcs_port`, with its files in `work`."""
 
-    def __init__(self, pty: Pty, gcs_port: int, work: Path, profile: Path | None) -> None:
+    def __init__(self, pty: Pty, gcs_port: int, work: Path, profile: Path | None,
+                 options: Sequence[str] = ()) -> None:
         self.work = work
         self._out = (work / "daemon.out").open("wb")
         self.last_tick: dict[str, float] = {}
@@ -195,7 +202,7 @@ class Daemon:
         self.process = subprocess.Popen(
             [sys.executable, *profiler, "-m", "autopilot", "--serial", pty.path,
              "--gcs", f"udpout:127.0.0.1:{gcs_port}", "--data-dir", str(work / "data"),
-             "--log-dir", str(work / "logs")],
+             "--log-dir", str(work / "logs"), *options],
             cwd=ROOT, stdout=self._out, stderr=subprocess.STDOUT)
 
     def preemptions(self) -> int:
@@ -297,11 +304,12 @@ def codec_unit_s(frames: int = 2000) -> float:
     return float(np.median(batches))
 
 
-def _start(work: Path, profile: Path | None = None) -> tuple[Pty, GroundStation, Daemon, Mcu]:
+def _start(work: Path, profile: Path | None = None,
+           options: Sequence[str] = ()) -> tuple[Pty, GroundStation, Daemon, Mcu]:
     pty = Pty.open()
     gcs = GroundStation()
     gcs.start()
-    daemon = Daemon(pty, gcs.port, work, profile)
+    daemon = Daemon(pty, gcs.port, work, profile, options)
     mcu = Mcu(pty)
     deadline = time.monotonic() + START_TIMEOUT_S
     while not gcs.heartbeat.is_set():  # frames at 50 Hz until the daemon is up and talking
@@ -318,10 +326,12 @@ def _ms(values: list[float], fraction: float) -> float:
     return float(np.quantile(np.asarray(values), fraction)) * 1e3
 
 
-def realtime(minutes: float, work: Path, profile: Path | None) -> None:
-    """One real-time run of `minutes`, flown from a ground station."""
+def realtime(minutes: float, work: Path, profile: Path | None,
+             options: Sequence[str] = ()) -> None:
+    """One real-time run of `minutes`, flown from a ground station, the daemon started with
+    `options` besides its link and directories."""
     unit_s = codec_unit_s()
-    pty, gcs, daemon, mcu = _start(work, profile)
+    pty, gcs, daemon, mcu = _start(work, profile, options)
     fly = threading.Thread(target=gcs.fly, daemon=True)
     fly.start()
     mcu.round_trips_s.clear()
@@ -351,7 +361,7 @@ def realtime(minutes: float, work: Path, profile: Path | None) -> None:
     run = records[-1]
     pms = [r for r in records if r["type"] == "PM" and r["window_s"] > 5.0] or records[:-1]
     print(f"real time: {minutes:g} min, {ticks} ticks sent, {gcs.messages} messages at the GCS, "
-          f"final depth {depth_m:.3f} m")
+          f"final depth {depth_m:.3f} m, daemon options {' '.join(options) or 'none'}")
     print(f"  daemon: ticks {run['ticks']}, late {run['late_ticks']}, "
           f"missed {run['missed_ticks']}, latency p50 {run['p50_latency_s'] * 1e3:.3f} ms "
           f"p99 {run['p99_latency_s'] * 1e3:.3f} ms max {run['max_latency_s'] * 1e3:.3f} ms")
@@ -405,12 +415,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--profile", type=Path, metavar="FILE",
                         help="run the real-time run's daemon under pyinstrument; its profile "
                              "to FILE")
+    parser.add_argument("--realtime", metavar="PRIORITY",
+                        help="the real-time run's daemon on SCHED_FIFO at this priority")
     args = parser.parse_args(argv)
     minutes, lockstep_s = (5.0 / 60.0, 10.0) if args.smoke else (args.minutes, args.lockstep_s)
     with tempfile.TemporaryDirectory(prefix="reefglider-bench-") as tmp:
         (Path(tmp) / "rt").mkdir()
         (Path(tmp) / "ls").mkdir()
-        realtime(minutes, Path(tmp) / "rt", args.profile)
+        realtime(minutes, Path(tmp) / "rt", args.profile,
+                 () if args.realtime is None else ("--realtime", args.realtime))
         lockstep(lockstep_s, Path(tmp) / "ls")
     return 0
 

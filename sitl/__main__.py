@@ -156,6 +156,13 @@ def _megabytes(text: str) -> str:
     return text
 
 
+def _realtime(text: str) -> str:
+    """A SCHED_FIFO priority, 1..99, passed through to the daemon as given."""
+    if not text.isdigit() or not 1 <= int(text) <= 99:
+        raise argparse.ArgumentTypeError(f"{text!r}: a real-time priority, 1..99")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line of `reefglider-sitl`."""
     parser = argparse.ArgumentParser(
@@ -229,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     daemon.add_argument("--log-max-mb", type=_megabytes, metavar="MB",
                         help="cap on the log folders together (the daemon's --log-max-mb; "
                              "default the daemon's)")
+    daemon.add_argument("--realtime", type=_realtime, metavar="PRIORITY",
+                        help="the daemon's --realtime: its control loop on SCHED_FIFO at this "
+                             "priority, 1..99 (default the normal policy)")
     gcs = parser.add_argument_group("headless ground station (over MAVLink, as a GCS would)")
     gcs.add_argument("--arm", action="store_true", help="arm (retried while the vehicle refuses)")
     gcs.add_argument("--mode", type=_mode, metavar="NAME", help="set this mode, e.g. ALT_HOLD")
@@ -262,9 +272,10 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         if args.mcu is McuChoice.FIRMWARE:
             raise ValueError("--in-process runs the Python MCU emulator: --mcu firmware needs "
                              "the pty lockstep (--speedup max)")
-        if args.log_file_mb is not None or args.log_max_mb is not None:
-            raise ValueError("--in-process starts no daemon: --log-file-mb and --log-max-mb "
-                             "are the daemon's")
+        if args.log_file_mb is not None or args.log_max_mb is not None \
+                or args.realtime is not None:
+            raise ValueError("--in-process starts no daemon: --log-file-mb, --log-max-mb and "
+                             "--realtime are the daemon's")
         speedup = None
     items = None if args.mission is None else tuple(read_mission(args.mission))
     actions = GcsActions(arm=args.arm, mode=args.mode, target_depth_m=args.target_depth,
@@ -295,7 +306,8 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
         mcu=args.mcu,
         daemon_options=tuple(option for name, value in (("--log-file-mb", args.log_file_mb),
-                                                        ("--log-max-mb", args.log_max_mb))
+                                                        ("--log-max-mb", args.log_max_mb),
+                                                        ("--realtime", args.realtime))
                              if value is not None for option in (name, value)))
 
 

@@ -97,6 +97,8 @@ class Config:
             one folder per boot, however long).
         log_rate_kb_s: the most log download over MAVLink may take, per ground station, kB/s
             (it slows down by itself when the ground station loses data).
+        realtime_priority: SCHED_FIFO priority to run at (`runtime.scheduling`), or None for
+            the normal policy.
     """
 
     serial: SerialSpec
@@ -108,15 +110,16 @@ class Config:
     mcu_timeout_s: float = 0.3
     signing_key_file: Path | None = None
     vehicle_overlays: tuple[Path, ...] = ()
+    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
+    log_file_mb: float = DEFAULT_LOG_FILE_MB
+    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
+    realtime_priority: int | None = None
 
     @property
     def signing_key_path(self) -> Path:
         """The key file in use."""
         return self.data_dir / SIGNING_KEY_FILE if self.signing_key_file is None \
             else self.signing_key_file
-    log_max_mb: float | None = DEFAULT_LOG_MAX_MB
-    log_file_mb: float = DEFAULT_LOG_FILE_MB
-    log_rate_kb_s: float = DEFAULT_LOG_RATE_KB_S
 
 
 _HINTS = {
@@ -289,6 +292,18 @@ def parse_log_rate(text: str) -> float:
     if not 1.0 <= value <= 100_000.0:
         raise ConfigError(f"log rate {text!r}: expected kB/s from 1 to 100000")
     return value
+
+
+def parse_realtime_priority(text: str) -> int:
+    """The `--realtime PRIORITY` value: a SCHED_FIFO priority, 1..99."""
+    try:
+        priority = int(text)
+    except ValueError:
+        raise ConfigError(f"real-time priority {text!r} is not a whole number") from None
+    if not 1 <= priority <= 99:
+        raise ConfigError(f"real-time priority {priority} is outside 1..99 (ArduPilot's Linux "
+                          "boards run their main loop at 12)")
+    return priority
 
 
 def default_data_dir(environ: Mapping[str, str]) -> Path:

@@ -124,6 +124,7 @@ from autopilot.runtime.logs import (
 )
 from autopilot.runtime.perf import PM_PERIOD_S, PerfStats
 from autopilot.runtime.run_logs import RunLogs
+from autopilot.runtime.scheduling import request_realtime
 from autopilot.runtime.serial_port import SerialLink
 from autopilot.runtime.signing_files import read_key, read_timestamp, write_key, write_timestamp
 from autopilot.runtime.storage import DataStore, Persister
@@ -655,6 +656,8 @@ async def run_boot(config: Config, identity: VehicleIdentity) -> Outcome:
     daemon: Daemon | None = None
     try:
         logger.info("boot: logs in %s, data in %s", run_dir, config.data_dir)
+        if config.realtime_priority is not None:
+            request_realtime(config.realtime_priority)
         store = DataStore(config.data_dir)
         daemon = Daemon(config, clock, run_dir, identity, load_core(config.vehicle_file, store,
                                                                  config.vehicle_overlays),

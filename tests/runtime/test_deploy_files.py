@@ -30,4 +30,6 @@ def test_the_unit_restarts_on_failure_and_logs_to_the_journal_and_the_log_dir() 
     assert service["LogsDirectory"] == "reefglider"
     assert re.search(r"--serial /dev/reefglider-mcu .*--log-dir /var/log/reefglider",
                      service["ExecStart"])
+    realtime = re.search(r"--realtime (\d+)", service["ExecStart"])
+    assert realtime is not None and int(service["LimitRTPRIO"]) >= int(realtime.group(1))
     assert unit["Install"]["WantedBy"] == "multi-user.target"

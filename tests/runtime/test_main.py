@@ -24,6 +24,7 @@ def test_defaults() -> None:
     assert config.mcu_timeout_s == 0.3
     assert (config.log_max_mb, config.log_rate_kb_s) == (2000.0, 200.0)
     assert config.log_file_mb == 200.0
+    assert config.realtime_priority is None
 
 
 def test_log_cap_and_rate() -> None:
@@ -53,6 +54,7 @@ def test_everything_given() -> None:
         Path("v.toml"), Path("d"), Path("l"))
     assert config.system_id == 7
     assert config.mcu_timeout_s == 2.0
+    assert parse_args(["--serial", "/dev/x", "--realtime", "12"], ENV).realtime_priority == 12
 
 
 @pytest.mark.parametrize(
@@ -68,6 +70,8 @@ def test_everything_given() -> None:
      (["--serial", "/dev/x", "--log-file-mb", "600", "--log-max-mb", "1000"],
       "give --log-file-mb at most 500 (half the cap)"),
      (["--serial", "/dev/x", "--log-file-mb", "none"], "a long boot would outgrow the cap"),
+     (["--serial", "/dev/x", "--realtime", "0"], "real-time priority 0 is outside 1..99"),
+     (["--serial", "/dev/x", "--realtime", "fifo"], "'fifo' is not a whole number"),
      (["--gcs", "udpout:127.0.0.1:14550"], "the following arguments are required: --serial")],
 )
 def test_bad_command_lines_exit_2_with_the_reason(argv: list[str], message: str,

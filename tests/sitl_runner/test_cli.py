@@ -67,7 +67,8 @@ def test_open_loop_and_water_density_number() -> None:
     ["--open-loop", "50,50,50,120"], ["--no-autopilot", "--open-loop", "50,50,50,50"],
     ["--water", "brackish"], ["--water", "2000"], ["--link-drop", "2"], ["--mode", "LOITER"],
     ["--target-attitude", "5"], ["--sysid", "0"], ["--duration", "-1"],
-    ["--log-file-mb", "0.5"], ["--log-max-mb", "lots"],
+    ["--log-file-mb", "0.5"], ["--log-max-mb", "lots"], ["--realtime", "0"],
+    ["--realtime", "100"], ["--realtime", "high"],
 ])
 def test_bad_values_exit_2_with_a_message(argv: list[str],
                                           capsys: pytest.CaptureFixture[str]) -> None:
@@ -98,6 +99,13 @@ def test_log_folder_options_are_the_daemons() -> None:
     assert "--log-file-mb" not in daemon_argv(_config(), "/dev/pts/9")
     with pytest.raises(ValueError, match="starts no daemon"):
         _config("--in-process", "--log-file-mb", "20")
+
+
+def test_realtime_is_the_daemons() -> None:
+    assert daemon_argv(_config("--realtime", "12"), "/dev/pts/9")[-2:] == ["--realtime", "12"]
+    assert "--realtime" not in daemon_argv(_config(), "/dev/pts/9")
+    with pytest.raises(ValueError, match="starts no daemon"):
+        _config("--in-process", "--realtime", "12")
 
 
 def test_water_is_parsed_by_the_environment_module(capsys: pytest.CaptureFixture[str]) -> None:
