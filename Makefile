@@ -34,7 +34,7 @@ MAVSDK_SUITE := tests/clients/test_mavsdk.py
 
 pytest: $(VENV)/.installed-test
 ifeq ($(PYTEST_ARGS),)
-	$(BIN)/python -m pytest --ignore=$(MAVSDK_SUITE)
+	$(BIN)/python -m pytest --durations=25 --ignore=$(MAVSDK_SUITE)
 	$(BIN)/python -m pytest $(MAVSDK_SUITE) || { status=$$?; test $$status -gt 128 && \
 	  echo "MAVSDK suite killed by signal $$((status - 128)): running it once more" && \
 	  $(BIN)/python -m pytest $(MAVSDK_SUITE); }
