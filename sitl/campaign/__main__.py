@@ -158,17 +158,26 @@ def _write(out: IO[str], row: Row) -> None:
     out.flush()
 
 
-def report(argv: Sequence[str]) -> int:
-    args = report_parser().parse_args(list(argv))
+def _rows_of(path: Path) -> list[Row] | None:
+    """A results file's rows, its damaged lines named on stderr; None (the error said) when it
+    cannot be read or holds no rows."""
     try:
-        rows, notes = read_rows(args.results)
+        rows, notes = read_rows(path)
     except ResultsError as exc:
         print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
-        return 2
+        return None
     for note in notes:
         print(note, file=sys.stderr)
     if not rows:
-        print(f"reefglider-campaign: error: {args.results} holds no rows", file=sys.stderr)
+        print(f"reefglider-campaign: error: {path} holds no rows", file=sys.stderr)
+        return None
+    return rows
+
+
+def report(argv: Sequence[str]) -> int:
+    args = report_parser().parse_args(list(argv))
+    rows = _rows_of(args.results)
+    if rows is None:
         return 2
     for line in summary_lines(rows):
         print(line)
@@ -232,15 +241,8 @@ def table(argv: Sequence[str]) -> int:
     args = table_parser().parse_args(list(argv))
     results = []
     for path in args.results:
-        try:
-            rows, notes = read_rows(path)
-        except ResultsError as exc:
-            print(f"reefglider-campaign: error: {exc}", file=sys.stderr)
-            return 2
-        for note in notes:
-            print(note, file=sys.stderr)
-        if not rows:
-            print(f"reefglider-campaign: error: {path} holds no rows", file=sys.stderr)
+        rows = _rows_of(path)
+        if rows is None:
             return 2
         results.append((path, rows))
     for line in table_lines(results):
