@@ -65,6 +65,11 @@ def run_parser() -> argparse.ArgumentParser:
                         metavar="NAME=VALUE",
                         help="set this parameter in every run, over the scenario's [params] "
                              "(repeatable; checked as the scenario's are), e.g. CTRL_TYPE=0")
+    parser.add_argument("--bounds-from", type=Path, metavar="RESULTS.jsonl",
+                        help="take each run's move_bound_s from this earlier campaign's row of "
+                             "the same run when its plant and its bound's move are the same "
+                             "(another controller on the same scenario and seed): the bound "
+                             "costs seconds of CPU a run")
     parser.add_argument("--workers", type=_workers, metavar="K",
                         help="local worker processes (default: one per core)")
     where = parser.add_mutually_exclusive_group()
@@ -115,7 +120,13 @@ def run_campaign(argv: Sequence[str]) -> int:
         parser.error(f"{args.output}: its directory {args.output.parent} does not exist")
     executor = Executor(workers=args.workers, scheduler=args.scheduler,
                         dask_local=args.dask_local)
-    runs = jobs(scenario, args.runs)
+    earlier = None
+    if args.bounds_from is not None:
+        earlier_rows = _rows_of(args.bounds_from)
+        if earlier_rows is None:
+            return 2
+        earlier = {int(row["run"]): row for row in earlier_rows}
+    runs = jobs(scenario, args.runs, earlier)
     print(f"campaign {scenario.title!r}: {args.runs} runs of {args.scenario} "
           f"({scenario.duration_s:g} s each) on a {executor.describe()}, seed {scenario.seed}, "
           f"rows to {args.output}", flush=True)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import dataclasses
 import logging
 import os
 import shlex
@@ -31,7 +32,14 @@ import numpy as np
 
 from autopilot.model.vehicle import load_vehicle
 from sitl import perturb
-from sitl.campaign.metrics import TraceRecorder, compute_metrics, depth_move, move_bound_s
+from sitl.campaign.metrics import (
+    BoundMove,
+    TraceRecorder,
+    bound_move,
+    compute_metrics,
+    depth_move,
+    move_bound_s,
+)
 from sitl.campaign.scenario import Scenario
 from sitl.headless import GcsActions
 from sitl.inprocess import InProcessRun
@@ -50,19 +58,44 @@ class Job:
         entropy: the root SeedSequence's entropy (the scenario's seed).
         spawn_key: this run's spawn key.
         scenario: what it flies.
+        earlier: the same run's row of an earlier campaign (`--bounds-from`): its bound is
+            taken when its plant and its bound's move are this run's, rather than computed.
     """
 
     index: int
     entropy: int
     spawn_key: tuple[int, ...]
     scenario: Scenario
+    earlier: Row | None = None
 
 
-def jobs(scenario: Scenario, count: int) -> list[Job]:
-    """The campaign's N runs, seeded from SeedSequence(scenario.seed).spawn(count)."""
+def jobs(scenario: Scenario, count: int, earlier: dict[int, Row] | None = None) -> list[Job]:
+    """The campaign's N runs, seeded from SeedSequence(scenario.seed).spawn(count), each with
+    its row of an earlier campaign when given (by run number)."""
     children = np.random.SeedSequence(scenario.seed).spawn(count)
-    return [Job(index, scenario.seed, tuple(int(k) for k in child.spawn_key), scenario)
+    known = earlier or {}
+    return [Job(index, scenario.seed, tuple(int(k) for k in child.spawn_key), scenario,
+                _bound_of(known.get(index)))
             for index, child in enumerate(children)]
+
+
+def _bound_of(row: Row | None) -> Row | None:
+    """What `run_one` needs of an earlier row to reuse its bound, or None (it has none)."""
+    if row is None or not isinstance(row.get("bound_move"), dict):
+        return None
+    return {"perturbation": row.get("perturbation"), "bound_move": row["bound_move"],
+            "move_bound_s": (row.get("metrics") or {}).get("move_bound_s")}
+
+
+def _bound_s(job: Job, values: dict[str, float], plant: Plant, problem: BoundMove
+             ) -> float | None:
+    """The move's bound: the earlier campaign's for the same plant and move, else computed."""
+    earlier = job.earlier
+    if earlier is not None and earlier["perturbation"] == values \
+            and earlier["bound_move"] == dataclasses.asdict(problem):
+        value = earlier["move_bound_s"]
+        return float(value) if isinstance(value, int | float) else None
+    return move_bound_s(plant, problem)
 
 
 def draw(job: Job) -> tuple[int, dict[str, float]]:
@@ -141,8 +174,12 @@ def run_one(job: Job) -> Row:
                                   wall_limit_s=scenario.timeout_s).run()
         trace = recorder.trace()
         move = depth_move(trace, scenario.bands) if scenario.bands.bound else None
-        bound_s = None if move is None else move_bound_s(
-            Plant(load_vehicle(scenario.vehicle_file), config.plant_config()), trace, move)
+        bound_s = None
+        if move is not None:
+            problem = bound_move(trace, move)
+            row["bound_move"] = dataclasses.asdict(problem)
+            bound_s = _bound_s(job, values, Plant(load_vehicle(scenario.vehicle_file),
+                                                  config.plant_config()), problem)
         metrics = compute_metrics(trace, scenario.bands, bound_s)
         metrics["mission_items_reached"] = result.items_reached if total else None
         row["status"] = "ok"

@@ -254,17 +254,43 @@ def depth_move(trace: Trace, bands: Bands = Bands()) -> DepthMove | None:
     return DepthMove(first, step.end, step.target, before.target if held and before else None)
 
 
-def move_bound_s(plant: Plant, trace: Trace, move: DepthMove) -> float | None:
-    """The minimum time of the move's rest-to-rest depth change on the run's plant (s; see the
-    module docstring), or None when the plant cannot make it at rest (sitl.bound says why)."""
-    heave = HeaveModel.from_plant(plant)
+@dataclass(frozen=True, slots=True)
+class BoundMove:
+    """The rest-to-rest depth change whose minimum time is a move's bound (sitl.bound).
+
+    Attributes:
+        start_depth_m: the body origin's true depth at rest at the neutral stroke (m), or None:
+            floating at start_stroke_mm.
+        goal_depth_m: the body origin's true goal depth (m).
+        start_stroke_mm: the pistons' stroke when floating (mm; None: submerged).
+    """
+
+    start_depth_m: float | None
+    goal_depth_m: float
+    start_stroke_mm: float | None
+
+
+def bound_move(trace: Trace, move: DepthMove) -> BoundMove:
+    """The bound's problem for a run's move (the module docstring): from rest at the previous
+    target, or floating at the pistons' stroke at the move's start; to its target, in the
+    plant's true depths (the boot depth added)."""
     goal_m = trace.boot_depth_m + move.target_m
+    if move.previous_m is not None:
+        return BoundMove(trace.boot_depth_m + move.previous_m, goal_m, None)
+    stroke = None if trace.stroke_mm is None else float(trace.stroke_mm[move.start])
+    return BoundMove(None, goal_m, stroke)
+
+
+def move_bound_s(plant: Plant, problem: BoundMove) -> float | None:
+    """The minimum time of the move on the run's plant (s), or None when the plant cannot make
+    it at rest (sitl.bound says why). Seconds of CPU."""
+    heave = HeaveModel.from_plant(plant)
     try:
-        if move.previous_m is not None:
-            return minimum_time(heave, trace.boot_depth_m + move.previous_m, goal_m).time_s
-        stroke = (float(trace.stroke_mm[move.start]) if trace.stroke_mm is not None
-                  else heave.upper_mm)
-        return minimum_time(heave, heave.floating_depth_m(stroke), goal_m, stroke).time_s
+        if problem.start_depth_m is not None:
+            return minimum_time(heave, problem.start_depth_m, problem.goal_depth_m).time_s
+        stroke = heave.upper_mm if problem.start_stroke_mm is None else problem.start_stroke_mm
+        return minimum_time(heave, heave.floating_depth_m(stroke), problem.goal_depth_m,
+                            stroke).time_s
     except ValueError:
         return None
 
@@ -276,7 +302,7 @@ def compute_metrics(trace: Trace, bands: Bands = Bands(),
     Args:
         trace: the run.
         bands: what counts as settled.
-        bound_s: the move's physical bound (`move_bound_s`), or None.
+        bound_s: the move's physical bound (`move_bound_s` of its `bound_move`), or None.
     """
     t = trace.t_s
     duration = round(float(t[-1] - t[0]), 9) if len(t) else 0.0  # t sums 20 ms steps

@@ -14,6 +14,7 @@ import pytest
 from sitl.__main__ import build_parser as sitl_parser
 from sitl.campaign.__main__ import main
 from sitl.campaign.execute import Executor, Row, draw, execute, jobs, run_one
+from sitl.campaign.metrics import BoundMove
 from sitl.campaign.scenario import load_scenario
 
 SMALL = """title = "small"
@@ -212,3 +213,28 @@ def test_table_puts_each_controller_s_percentiles_side_by_side(
     a.write_text(a.read_text() + json.dumps(_table_row(5, 0, None, "failed")) + "\n")
     assert main(["table", str(a)]) == 1  # a failed run: the table is not the done one
     assert "| runs | 5 finished, 1 failed, 0 unsettled |  |" in capsys.readouterr().out
+
+
+def test_bounds_from_an_earlier_campaign_are_reused_for_the_same_plant_and_move(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    computed: list[BoundMove] = []
+
+    def bound(plant: object, problem: BoundMove) -> float:
+        computed.append(problem)
+        return 7.0
+
+    monkeypatch.setattr("sitl.campaign.execute.move_bound_s", bound)
+    text = SMALL + "\n[params]\nCTRL_TYPE = 0\n\n[metrics]\ndepth_band_m = 0.03\nbound = true\n"
+    first = run_one(jobs(load_scenario(_scenario(tmp_path, text)), 1)[0])
+    assert first["metrics"]["move_bound_s"] == 7.0 and len(computed) == 1
+    assert first["bound_move"]["start_depth_m"] is None  # from floating at the surface
+    assert first["bound_move"]["start_stroke_mm"] > 0.0
+    assert first["metrics"]["move_settling_ratio"] is None  # 3 s: not settled
+    other = load_scenario(_scenario(tmp_path, text.replace("CTRL_TYPE = 0", "CTRL_TYPE = 2")))
+    marked = {**first, "metrics": {**first["metrics"], "move_bound_s": 99.0}}
+    second = run_one(jobs(other, 1, {0: marked})[0])
+    assert second["bound_move"] == first["bound_move"]  # the same plant, the same move
+    assert second["metrics"]["move_bound_s"] == 99.0 and len(computed) == 1  # reused
+    changed = {**marked, "perturbation": {**marked["perturbation"], "drag": 11.0}}
+    third = run_one(jobs(other, 1, {0: changed})[0])
+    assert third["metrics"]["move_bound_s"] == 7.0 and len(computed) == 2  # another plant

@@ -9,9 +9,18 @@ import pytest
 
 from autopilot.core.failsafe import Failsafe
 from autopilot.core.state import Mode
-from sitl.campaign.metrics import TABLE_METRICS, Bands, Trace, compute_metrics
+from autopilot.model.vehicle import load_vehicle
+from sitl.campaign.metrics import (
+    TABLE_METRICS,
+    Bands,
+    BoundMove,
+    Trace,
+    compute_metrics,
+    move_bound_s,
+)
 from sitl.moves import move_figures
-from tests.closed_loop.harness import settling
+from sitl.plant import Plant, PlantConfig
+from tests.closed_loop.harness import PAPER_STEP_BOUND_S, PERTURBED, settling
 
 
 def _trace(depth: np.ndarray, target: np.ndarray, **overrides: np.ndarray) -> Trace:
@@ -139,3 +148,11 @@ def test_the_figures_match_the_closed_loop_harness_definition() -> None:
     assert figures.max_tilt_deg == 0.3 and figures.overshoot == 0.0
     assert figures.moving_fraction == pytest.approx(0.25, abs=0.01)
     assert figures.travel_mm_per_min == pytest.approx(0.5 / 4 / 0.02 * 60.0, rel=0.01)
+
+
+def test_the_bound_of_the_papers_step_on_the_perturbed_plant_is_the_tables() -> None:
+    plant = Plant(load_vehicle(), PlantConfig(perturbation=PERTURBED, floor_depth_m=None))
+    zero = plant.initial_state(None, (100.0,) * 4).depth_m
+    bound = move_bound_s(plant, BoundMove(zero + 0.17, zero + 0.58, None))
+    assert bound == pytest.approx(PAPER_STEP_BOUND_S, abs=0.03)
+    assert move_bound_s(plant, BoundMove(zero + 0.17, zero + 0.17, None)) is None  # no move
