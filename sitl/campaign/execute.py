@@ -4,7 +4,11 @@ Run i's randomness comes from child i of `numpy.random.SeedSequence(scenario.see
 rebuilt in the worker from its entropy and spawn key: a generator on it draws the
 perturbations (in sitl.perturb.KEYS order), and its first 64-bit word is the plant's
 `--seed`. So a row depends only on the scenario and i, never on the executor, the worker or the
-order in which runs finish, and its `replay` command flies the same run alone.
+order in which runs finish, and its `replay` command flies the same run alone (the scenario's
+parameters and later depth targets included: `--param`, `--target-depth-at`). With the
+scenario's `bound = true` a run also computes its move's physical bound on its own plant, or
+takes it from the same run of an earlier campaign (`Job.earlier`) when the plant and the move
+are the same.
 
 `run_one` never raises: a run that raises or passes its wall-clock limit comes back as a
 failed row with its seed and the traceback. `execute` hands the runs to a
