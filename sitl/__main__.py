@@ -19,6 +19,7 @@ from gcs_scripts.formats import read_mission
 from gcs_scripts.mission_files import MissionFileError
 from sitl import inprocess, perturb
 from sitl.cli_args import number as _number
+from sitl.cli_args import param_override
 from sitl.environment import parse_water_density
 from sitl.faults import LinkFaults
 from sitl.firmware_mcu import FirmwareError
@@ -42,6 +43,8 @@ EPILOG = """examples:
   reefglider-sitl --mission missions/depth_hold.toml --speedup max
   reefglider-sitl --mission missions/depth_hold.toml --in-process --truth t.csv
   reefglider-sitl --mission missions/depth_hold.toml --in-process --perturb mass=5,cob_x_mm=3
+  reefglider-sitl --in-process --duration 60 --param CTRL_TYPE=0 --arm --mode ALT_HOLD \
+      --target-depth 0.5                            the paper's mixer, whatever the default
   reefglider-sitl --open-loop 70,50,50,70 --duration 60 --speedup max --truth t.csv
   reefglider-sitl --no-autopilot                    prints the pty path for a daemon started by hand
   reefglider-sitl --mcu firmware --speedup max --duration 60 --arm --mode ALT_HOLD
@@ -113,6 +116,17 @@ def _perturbation(text: str) -> dict[str, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _depth_at(text: str) -> tuple[float, float]:
+    at_s, colon, depth = text.partition(":")
+    if not colon:
+        raise argparse.ArgumentTypeError(f"{text!r}: give T:M, seconds of vehicle time and "
+                                         "metres of depth")
+    time_s, depth_m = _number(at_s), _number(depth)
+    if time_s < 0.0 or depth_m < 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the time and the depth are >= 0")
+    return time_s, depth_m
+
+
 def _fault(text: str) -> HardwareFault:
     try:
         return parse_fault(text)
@@ -153,6 +167,13 @@ def _megabytes(text: str) -> str:
             value = math.nan
         if not 1.0 <= value < math.inf:
             raise argparse.ArgumentTypeError(f"{text!r}: megabytes (at least 1) or 'none'")
+    return text
+
+
+def _realtime(text: str) -> str:
+    """A SCHED_FIFO priority, 1..99, passed through to the daemon as given."""
+    if not text.isdigit() or not 1 <= int(text) <= 99:
+        raise argparse.ArgumentTypeError(f"{text!r}: a real-time priority, 1..99")
     return text
 
 
@@ -229,7 +250,15 @@ def build_parser() -> argparse.ArgumentParser:
     daemon.add_argument("--log-max-mb", type=_megabytes, metavar="MB",
                         help="cap on the log folders together (the daemon's --log-max-mb; "
                              "default the daemon's)")
+    daemon.add_argument("--realtime", type=_realtime, metavar="PRIORITY",
+                        help="the daemon's --realtime: its control loop on SCHED_FIFO at this "
+                             "priority, 1..99 (default the normal policy)")
     gcs = parser.add_argument_group("headless ground station (over MAVLink, as a GCS would)")
+    gcs.add_argument("--param", type=param_override, action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="set a parameter before anything else (PARAM_SET, repeatable), e.g. "
+                          "CTRL_TYPE=0; checked against the parameter table first; a pty run's "
+                          "daemon stores it in --data-dir, as it stores any PARAM_SET")
     gcs.add_argument("--arm", action="store_true", help="arm (retried while the vehicle refuses)")
     gcs.add_argument("--mode", type=_mode, metavar="NAME", help="set this mode, e.g. ALT_HOLD")
     gcs.add_argument("--target-depth", type=_non_negative, metavar="M", help="depth target, m")
@@ -238,6 +267,10 @@ def build_parser() -> argparse.ArgumentParser:
     gcs.add_argument("--mission", type=Path, metavar="FILE",
                      help="upload this mission (.toml, .plan, .waypoints), arm and start it; "
                           "exit 0 with a summary when it ends")
+    gcs.add_argument("--target-depth-at", type=_depth_at, action="append", default=[],
+                     metavar="T:M",
+                     help="at T s of vehicle time, the depth target M (repeatable; after the "
+                          "arming, so with --arm and a mode; not with --mission)")
     return parser
 
 
@@ -262,14 +295,20 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         if args.mcu is McuChoice.FIRMWARE:
             raise ValueError("--in-process runs the Python MCU emulator: --mcu firmware needs "
                              "the pty lockstep (--speedup max)")
-        if args.log_file_mb is not None or args.log_max_mb is not None:
-            raise ValueError("--in-process starts no daemon: --log-file-mb and --log-max-mb "
-                             "are the daemon's")
+        if args.log_file_mb is not None or args.log_max_mb is not None \
+                or args.realtime is not None:
+            raise ValueError("--in-process starts no daemon: --log-file-mb, --log-max-mb and "
+                             "--realtime are the daemon's")
         speedup = None
+    if args.target_depth_at and args.mission is not None:
+        raise ValueError("--target-depth-at is for a mode's depth targets: a mission sets its "
+                         "own (no --mission)")
     items = None if args.mission is None else tuple(read_mission(args.mission))
-    actions = GcsActions(arm=args.arm, mode=args.mode, target_depth_m=args.target_depth,
+    actions = GcsActions(params=tuple(args.param), arm=args.arm, mode=args.mode,
+                         target_depth_m=args.target_depth,
                          target_attitude_deg=args.target_attitude, mission=items,
-                         mission_file=args.mission)
+                         mission_file=args.mission,
+                         depth_targets_at=tuple(args.target_depth_at))
     if args.open_loop is not None:
         choice = DaemonChoice.OPEN_LOOP
     elif args.no_autopilot:
@@ -295,7 +334,8 @@ def config_from_args(args: argparse.Namespace) -> RunnerConfig:
         data_dir=args.data_dir, log_dir=args.log_dir, system_id=args.sysid, actions=actions,
         mcu=args.mcu,
         daemon_options=tuple(option for name, value in (("--log-file-mb", args.log_file_mb),
-                                                        ("--log-max-mb", args.log_max_mb))
+                                                        ("--log-max-mb", args.log_max_mb),
+                                                        ("--realtime", args.realtime))
                              if value is not None for option in (name, value)))
 
 

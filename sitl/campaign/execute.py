@@ -4,7 +4,11 @@ Run i's randomness comes from child i of `numpy.random.SeedSequence(scenario.see
 rebuilt in the worker from its entropy and spawn key: a generator on it draws the
 perturbations (in sitl.perturb.KEYS order), and its first 64-bit word is the plant's
 `--seed`. So a row depends only on the scenario and i, never on the executor, the worker or the
-order in which runs finish, and its `replay` command flies the same run alone.
+order in which runs finish, and its `replay` command flies the same run alone (the scenario's
+parameters and later depth targets included: `--param`, `--target-depth-at`). With the
+scenario's `bound = true` a run also computes its move's physical bound on its own plant, or
+takes it from the same run of an earlier campaign (`Job.earlier`) when the plant and the move
+are the same.
 
 `run_one` never raises: a run that raises or passes its wall-clock limit comes back as a
 failed row with its seed and the traceback. `execute` hands the runs to a
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import dataclasses
 import logging
 import os
 import shlex
@@ -29,11 +34,20 @@ from typing import Any
 
 import numpy as np
 
+from autopilot.model.vehicle import load_vehicle
 from sitl import perturb
-from sitl.campaign.metrics import TraceRecorder, compute_metrics
+from sitl.campaign.metrics import (
+    BoundMove,
+    TraceRecorder,
+    bound_move,
+    compute_metrics,
+    depth_move,
+    move_bound_s,
+)
 from sitl.campaign.scenario import Scenario
 from sitl.headless import GcsActions
 from sitl.inprocess import InProcessRun
+from sitl.plant import Plant
 from sitl.runner import RunnerConfig
 
 Row = dict[str, Any]
@@ -48,19 +62,44 @@ class Job:
         entropy: the root SeedSequence's entropy (the scenario's seed).
         spawn_key: this run's spawn key.
         scenario: what it flies.
+        earlier: the same run's row of an earlier campaign (`--bounds-from`): its bound is
+            taken when its plant and its bound's move are this run's, rather than computed.
     """
 
     index: int
     entropy: int
     spawn_key: tuple[int, ...]
     scenario: Scenario
+    earlier: Row | None = None
 
 
-def jobs(scenario: Scenario, count: int) -> list[Job]:
-    """The campaign's N runs, seeded from SeedSequence(scenario.seed).spawn(count)."""
+def jobs(scenario: Scenario, count: int, earlier: dict[int, Row] | None = None) -> list[Job]:
+    """The campaign's N runs, seeded from SeedSequence(scenario.seed).spawn(count), each with
+    its row of an earlier campaign when given (by run number)."""
     children = np.random.SeedSequence(scenario.seed).spawn(count)
-    return [Job(index, scenario.seed, tuple(int(k) for k in child.spawn_key), scenario)
+    known = earlier or {}
+    return [Job(index, scenario.seed, tuple(int(k) for k in child.spawn_key), scenario,
+                _bound_of(known.get(index)))
             for index, child in enumerate(children)]
+
+
+def _bound_of(row: Row | None) -> Row | None:
+    """What `run_one` needs of an earlier row to reuse its bound, or None (it has none)."""
+    if row is None or not isinstance(row.get("bound_move"), dict):
+        return None
+    return {"perturbation": row.get("perturbation"), "bound_move": row["bound_move"],
+            "move_bound_s": (row.get("metrics") or {}).get("move_bound_s")}
+
+
+def _bound_s(job: Job, values: dict[str, float], plant: Plant, problem: BoundMove
+             ) -> float | None:
+    """The move's bound: the earlier campaign's for the same plant and move, else computed."""
+    earlier = job.earlier
+    if earlier is not None and earlier["perturbation"] == values \
+            and earlier["bound_move"] == dataclasses.asdict(problem):
+        value = earlier["move_bound_s"]
+        return float(value) if isinstance(value, int | float) else None
+    return move_bound_s(plant, problem)
 
 
 def draw(job: Job) -> tuple[int, dict[str, float]]:
@@ -81,6 +120,8 @@ def replay_command(scenario: Scenario, plant_seed: int, values: dict[str, float]
         argv += ["--vehicle", str(scenario.vehicle_file)]
     if scenario.start_depth_m is not None:
         argv += ["--start-depth", f"{scenario.start_depth_m!r}"]
+    for name, value in scenario.params.items():
+        argv += ["--param", f"{name}={value!r}"]
     if scenario.mission is not None:
         argv += ["--mission", str(scenario.mission)]
     else:
@@ -92,6 +133,8 @@ def replay_command(scenario: Scenario, plant_seed: int, values: dict[str, float]
     if scenario.target_attitude_deg is not None:
         roll, pitch = scenario.target_attitude_deg
         argv += [f"--target-attitude={roll!r},{pitch!r}"]
+    for at_s, depth_m in scenario.depth_targets_at:
+        argv += ["--target-depth-at", f"{at_s!r}:{depth_m!r}"]
     if values:
         argv += ["--perturb", perturb.format_values(values)]
     return shlex.join(argv)
@@ -101,10 +144,11 @@ def _config(scenario: Scenario, plant_seed: int, values: dict[str, float],
             data_dir: Path) -> RunnerConfig:
     plant = perturb.plant_config(values)
     mission = scenario.mission_items
-    actions = GcsActions(arm=mission is None, mode=scenario.mode,
-                         target_depth_m=scenario.target_depth_m,
+    actions = GcsActions(params=tuple(scenario.params.items()), arm=mission is None,
+                         mode=scenario.mode, target_depth_m=scenario.target_depth_m,
                          target_attitude_deg=scenario.target_attitude_deg, mission=mission,
-                         mission_file=scenario.mission)
+                         mission_file=scenario.mission,
+                         depth_targets_at=scenario.depth_targets_at)
     return RunnerConfig(
         speedup=None, seed=plant_seed, duration_s=scenario.duration_s,
         vehicle_file=scenario.vehicle_file, water_density_kg_m3=plant.water_density_kg_m3,
@@ -119,7 +163,8 @@ def run_one(job: Job) -> Row:
     logging.getLogger("autopilot").setLevel(logging.CRITICAL + 1)
     scenario = job.scenario
     seed: dict[str, Any] = {"entropy": job.entropy, "spawn_key": list(job.spawn_key)}
-    row: Row = {"run": job.index, "status": "failed", "seed": seed}
+    row: Row = {"run": job.index, "status": "failed", "seed": seed,
+                "params": dict(scenario.params)}
     try:
         plant_seed, values = draw(job)
         seed["plant_seed"] = plant_seed
@@ -128,10 +173,18 @@ def run_one(job: Job) -> Row:
         total = 0 if scenario.mission_items is None else len(scenario.mission_items)
         recorder = TraceRecorder(total)
         with tempfile.TemporaryDirectory(prefix="reefglider-campaign-") as empty:
-            result = InProcessRun(_config(scenario, plant_seed, values, Path(empty)),
-                                  lambda line: None, tick_log=False, observer=recorder,
+            config = _config(scenario, plant_seed, values, Path(empty))
+            result = InProcessRun(config, lambda line: None, tick_log=False, observer=recorder,
                                   wall_limit_s=scenario.timeout_s).run()
-        metrics = compute_metrics(recorder.trace(), scenario.bands)
+        trace = recorder.trace()
+        move = depth_move(trace, scenario.bands) if scenario.bands.bound else None
+        bound_s = None
+        if move is not None:
+            problem = bound_move(trace, move)
+            row["bound_move"] = dataclasses.asdict(problem)
+            bound_s = _bound_s(job, values, Plant(load_vehicle(scenario.vehicle_file),
+                                                  config.plant_config()), problem)
+        metrics = compute_metrics(trace, scenario.bands, bound_s)
         metrics["mission_items_reached"] = result.items_reached if total else None
         row["status"] = "ok"
         row["end"] = result.reason.value if result.failure is None else result.failure
@@ -145,7 +198,7 @@ def _failed_row(job: Job, error: str) -> Row:
     """A run whose worker died or whose task failed outside `run_one`."""
     return {"run": job.index, "status": "failed",
             "seed": {"entropy": job.entropy, "spawn_key": list(job.spawn_key)},
-            "error": error}
+            "params": dict(job.scenario.params), "error": error}
 
 
 def _ignore_sigint() -> None:
