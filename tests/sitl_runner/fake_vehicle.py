@@ -88,8 +88,7 @@ class FakeVehicle(asyncio.DatagramProtocol):
             self.log.append("ATTITUDE")
         elif kind == "PARAM_SET":
             self._param_set(message, addr)
-        elif kind == "TIMESYNC" and message.tc1 == 0:
-            self.log.append("TIMESYNC")
+        elif kind == "TIMESYNC" and message.tc1 == 0:  # answered, as the daemon does; not logged
             self.send(mavlink.MAVLink_timesync_message(1, message.ts1), addr)
 
     def _param_set(self, message: Any, addr: tuple[str, int]) -> None:

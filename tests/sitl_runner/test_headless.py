@@ -123,8 +123,7 @@ def test_parameters_are_set_first_and_later_depth_targets_go_at_their_time() -> 
     vehicle, said, clock = asyncio.run(scenario())
     assert vehicle.log == ["PARAM_SET CTRL_TYPE 0", "PARAM_SET HOLD_DBAND 0.03",
                            "MAV_CMD_DO_SET_MODE 1 2", "DEPTH 0.17",
-                           "MAV_CMD_COMPONENT_ARM_DISARM 1 0", "DEPTH 0.58", "TIMESYNC",
-                           "DEPTH 0.3", "TIMESYNC"]
+                           "MAV_CMD_COMPONENT_ARM_DISARM 1 0", "DEPTH 0.58", "DEPTH 0.3"]
     assert vehicle.params["CTRL_TYPE"] == 0.0
     # Held, as a command is; a later target until the vehicle has answered what came before.
     assert ("PARAM_SET", True) in vehicle.gate_closed_while_handling
