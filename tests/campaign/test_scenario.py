@@ -56,9 +56,8 @@ def test_a_scenario_holds_what_every_run_flies(tmp_path: Path) -> None:
 
 def test_the_shipped_campaigns_load() -> None:
     names = sorted(path.name for path in (ROOT / "campaigns").glob("*.toml"))
-    assert names == ["control_step_0_17_0_58.toml", "control_surface_to_0_5.toml",
-                     "depth_hold.toml", "paper_depth_steps.toml", "paper_pitch_sawtooth.toml",
-                     "paper_roll_sawtooth.toml", "paper_yaw.toml"]
+    assert names == ["control_step_0_17_0_58.toml", "depth_hold.toml", "paper_depth_steps.toml",
+                     "paper_pitch_sawtooth.toml", "paper_roll_sawtooth.toml", "paper_yaw.toml"]
     steps = load_scenario(ROOT / "campaigns" / "paper_depth_steps.toml")
     for name in names:
         scenario = load_scenario(ROOT / "campaigns" / name)
