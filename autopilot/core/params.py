@@ -20,6 +20,7 @@ from __future__ import annotations
 import enum
 import math
 import re
+import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -103,11 +104,20 @@ class ParamSpec:
         """
         if not math.isfinite(value):
             return f"{self.name}: {value} is not a finite number"
-        if value < self.minimum or value > self.maximum:
+        if (value < self.minimum or value > self.maximum) and \
+                _float32(value) not in (_float32(self.minimum), _float32(self.maximum)):
             return f"{self.name}: {value:g} outside {self.minimum:g}..{self.maximum:g} {self.units}"
         if self.type is ParamType.INT32 and not float(value).is_integer():
             return f"{self.name}: {value:g} is not an integer"
         return None
+
+
+def _float32(value: float) -> float:
+    """`value` as the float32 of PARAM_SET / PARAM_VALUE carries it (inf beyond its range)."""
+    try:
+        return float(struct.unpack("<f", struct.pack("<f", value))[0])
+    except OverflowError:
+        return math.copysign(math.inf, value)
 
 
 class ParamStore:
@@ -176,10 +186,11 @@ class ParamStore:
                 nothing is changed.
         """
         spec = self.spec(name)
-        value = float(value)
-        reason = spec.refusal(value)
+        reason = spec.refusal(float(value))
         if reason is not None:
             raise ParamError(reason)
+        # A limit as PARAM_SET's float32 carries it (0.2 -> 0.2000000030) is the limit.
+        value = min(max(float(value), spec.minimum), spec.maximum)
         index = self._index[name]
         if self._values[index] != value:
             self._values[index] = value

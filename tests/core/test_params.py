@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 
@@ -56,6 +57,24 @@ def test_set_validates_and_counts_versions() -> None:
             store.set("MAX_DEPTH", bad)
     assert store.value("MAX_DEPTH") == 8.0
     assert store.version() == 1
+
+
+def test_every_limit_as_float32_carries_it_is_accepted_as_the_limit() -> None:
+    store = _store()
+    for spec in default_param_specs():
+        for limit in (spec.minimum, spec.maximum):
+            sent = struct.unpack("<f", struct.pack("<f", limit))[0]  # PARAM_SET's float32
+            stored = store.set(spec.name, sent)
+            assert spec.minimum <= stored <= spec.maximum and math.isclose(stored, limit,
+                                                                           rel_tol=1e-6,
+                                                                           abs_tol=1e-9), \
+                spec.name
+    above = struct.unpack("<f", struct.pack("<f", 0.2))[0]
+    assert above > 0.2 and _store().set("HOLD_DBAND", above) == 0.2
+    next_up = struct.unpack("<f", struct.pack("<I", struct.unpack("<I", struct.pack("<f", 0.2))[0]
+                                              + 1))[0]
+    with pytest.raises(ParamError, match="outside 0..0.2 m"):
+        _store().set("HOLD_DBAND", next_up)  # one float32 step past the limit is past it
 
 
 def test_integer_parameters() -> None:
