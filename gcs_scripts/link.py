@@ -196,6 +196,11 @@ class Link:
         self.last_heartbeat = msg
         self._vehicle = VehicleId(msg.get_srcSystem(), msg.get_srcComponent(), msg.type,
                                   msg.autopilot)
+        # On udpin: the heartbeats before the vehicle's first frame went nowhere (no peer yet);
+        # announce this ground station now, or a tool done within a second is never heard and
+        # cannot clear a GCS failsafe.
+        self._next_heartbeat = 0.0
+        self._keepalive()
         return self._vehicle
 
     def command_long(self, command: int, params: Sequence[float]) -> Message:
