@@ -17,14 +17,21 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
    +-HOLD_DBAND, and goes on until both are back within HOLD_HYST x HOLD_DBAND.
 3. While correcting, at most one step per HOLD_INTERVAL (the first OBSERVER_SETTLE_S after the
    hold began, or at once with an estimate taken over), unless the drift would take the depth
-   beyond BRAKE_SHARE of HOVER_BAND (where the hold would end and the controller take over)
-   before the next step is due. The step gives the constant acceleration a that puts the
-   vehicle, T from now, on a slow return to the target (its speed then -e_T / R with
-   R = RETURN_INTERVALS T, e_T its error then), and at least the
-   braking that stops a drift away from the target within BRAKE_SHARE of the room left to
-   HOVER_BAND: the net force for it is F* = M a + D(w), and the step is F* - F as mm of the
-   depth column, at most HOLD_STEP_MAX, and at least the smallest step there is when the depth
-   is outside the deadband and the step takes it back.
+   beyond LIMIT_SHARE of HOVER_BAND before the next step is due. The step gives the constant
+   acceleration a that puts the vehicle, T from now, on a slow return to the target (its speed
+   then -e_T / R with R = RETURN_INTERVALS T, e_T its error then), and at least the braking
+   that stops a drift away from the target before LIMIT_SHARE of HOVER_BAND: the net force
+   for it is F* = M a + D(w), and the step is F* - F as mm of the depth column, at most
+   HOLD_STEP_MAX.
+4. Off the target (beyond HOLD_HYST x HOLD_DBAND) the measured drift, not F, says which way a
+   step may go (`directed`): no step away from the target (one braking a return) until the
+   vehicle is seen coming back, its error RETURN_SEEN_M smaller than the furthest it went since
+   the last step and still shrinking; outside the deadband a step that does not brake a return
+   goes towards the target by at least the smallest step there is. F is what the depth's
+   second derivative says through a 32 kg inertia, so it is uncertain by a few to 20 mN (the
+   Bar30's noise, CTRL_TYPE 2's faster estimate taken over, the plant's added mass and drag off
+   the model's) where the smallest step is 10 mN: F alone may say "it is about to come back"
+   while it is not, and the step it sizes would push the vehicle further out.
 
 The vehicle drifts freely between steps (M = 32 kg against a linear damping of M / 20 s: a
 5 mm/s drift coasts 10 cm), so the step brakes the drift as well as cancelling the buoyancy
@@ -55,11 +62,24 @@ OBSERVER_SETTLE_S = 5.0
 EARLY_AFTER_S = 3.0
 """From this long after the hold began or the last step (s; the pistons have moved and the
 observer has seen it), a step comes early when the drift would otherwise take the depth beyond
-BRAKE_SHARE of HOVER_BAND before the next step is due."""
+LIMIT_SHARE of HOVER_BAND before the next step is due."""
 RETURN_INTERVALS = 3.0
 """A correction aims to bring the depth back to the target over this many intervals."""
-BRAKE_SHARE = 0.7
-"""A drift away from the target is stopped within this share of the room left to HOVER_BAND."""
+LIMIT_SHARE = 0.5
+"""The hold keeps its estimate of the depth within this share of HOVER_BAND: a drift away from
+the target is stopped before it, and a step comes early when the drift would pass it before the
+next step is due. The other half of the band is for what the estimate does not see: the depth's
+zero (the Bar30's sample at boot, 6 mm at one sigma on the campaigns' plants), a braking that
+falls short by the buoyancy estimate's error, the drift while the pistons move."""
+BRAKE_ROOM_SHARE = 0.2
+"""A braking is never sized for less room than this share of HOVER_BAND (6 mm of the default
+3 cm), even at or past the limit: a harder one would stop the drift in a second or two, faster
+than the pistons move and the observer follows, and its error would start a drift the other way
+as fast (the vehicle coasts), the next braking harder still."""
+RETURN_SEEN_M = 0.002
+"""The vehicle is seen coming back once its depth error has shrunk by this much (m, the Bar30
+resolves about 2 mm) from the furthest it went since the last step, and it is still moving
+back."""
 MIN_STEP_MM = 0.4
 """No piston moves by less than this (mm; the RC board's deadband is 0.3 mm)."""
 
@@ -130,13 +150,28 @@ def step_for(model: HeaveModel, error_m: float, rate_m_s: float, buoyancy_error_
     t = settings.interval_s
     r = RETURN_INTERVALS * t
     accel = -(rate_m_s + (error_m + rate_m_s * t) / r) / (t + t * t / (2.0 * r))
-    if error_m * rate_m_s > 0.0:  # drifting away: stop within the room left
-        room = max(BRAKE_SHARE * (release_m - abs(error_m)), 1e-3)
+    if error_m * rate_m_s > 0.0:  # drifting away: stop before LIMIT_SHARE of the band
+        room = max(LIMIT_SHARE * release_m - abs(error_m), BRAKE_ROOM_SHARE * release_m)
         brake = rate_m_s * rate_m_s / (2.0 * room)
         accel = math.copysign(max(abs(accel), brake), -rate_m_s)
     force_n = model.mass_kg * accel + model.drag_n(rate_m_s)
     step = (force_n - buoyancy_error_n) / model.authority_n_mm
     return max(-settings.step_max_mm, min(settings.step_max_mm, step))
+
+
+def directed(step_mm: float, error_m: float, returning: bool, inner_m: float, outer_m: float,
+             least_mm: float) -> float:
+    """A step (mm of the depth column, positive down) with the direction the measured drift
+    gives it (the module docstring, 4): off the target (beyond `inner_m`) no step away from it
+    unless the vehicle is seen `returning`; outside the deadband (`outer_m`) a step that is not
+    one braking a return goes towards the target by at least `least_mm`."""
+    sense = math.copysign(1.0, error_m)  # a step of -sense goes towards the target
+    towards = -step_mm * sense
+    if abs(error_m) > inner_m and not returning:
+        towards = max(towards, 0.0)
+    if abs(error_m) > outer_m and towards >= 0.0:
+        towards = max(towards, least_mm)
+    return -sense * towards
 
 
 def distribute(step_mm: float, column: NDArray[np.float64], first: int) -> NDArray[np.float64]:
@@ -173,6 +208,7 @@ class QuietHold:
         self._since_s: float | None = None
         self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s: float | None = None
+        self._furthest_m = 0.0
         self._correcting = False
         self._next_piston = 0
         self.stepped = False
@@ -209,6 +245,7 @@ class QuietHold:
         self._since_s = None
         self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s = None
+        self._furthest_m = 0.0
         self._correcting = False
         self.stepped = False
         self.last = None
@@ -248,6 +285,9 @@ class QuietHold:
         if self._since_s is None:
             self._since_s = now_s
         error = observed.depth_m - target_m
+        self._furthest_m = max(self._furthest_m, abs(error))
+        returning = (error * observed.rate_m_s < 0.0
+                     and abs(error) < self._furthest_m - RETURN_SEEN_M)
         buoyancy = self._force_n + observed.offset_n
         predicted = predicted_error_m(model, error, observed.rate_m_s, buoyancy,
                                       settings.interval_s)
@@ -265,19 +305,19 @@ class QuietHold:
         settled_s = self._since_s if self._last_step_s is None else self._last_step_s
         if not due and now_s - settled_s >= EARLY_AFTER_S:
             ahead = predicted_error_m(model, error, observed.rate_m_s, buoyancy, next_s - now_s)
-            due = abs(ahead) > BRAKE_SHARE * release_m  # it would leave the hold before then
+            due = abs(ahead) > LIMIT_SHARE * release_m  # past the limit before then
         step = 0.0
         moves = np.zeros(len(column))
         if self._correcting and due:
             wanted = step_for(model, error, observed.rate_m_s, buoyancy, settings, release_m)
-            if abs(error) > outer and wanted * error < 0.0:  # outside: at least the least step
-                wanted = math.copysign(max(abs(wanted), MIN_STEP_MM / len(column)), wanted)
+            wanted = directed(wanted, error, returning, inner, outer, MIN_STEP_MM / len(column))
             moves = distribute(wanted, column, self._next_piston)
             moved = int(np.count_nonzero(moves))
             if moved:
                 step = wanted
                 self._next_piston = (self._next_piston + moved) % len(column)
                 self._last_step_s = now_s
+                self._furthest_m = abs(error)
                 self.stepped = True
         self.last = HoldEstimate(error, observed.rate_m_s, buoyancy, self._correcting, step)
         return moves
