@@ -17,7 +17,7 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
    +-HOLD_DBAND, and goes on until both are back within HOLD_HYST x HOLD_DBAND.
 3. While correcting, at most one step per HOLD_INTERVAL (the first OBSERVER_SETTLE_S after the
    hold began, or at once with an estimate taken over), unless the drift would take the depth
-   beyond EARLY_SHARE of HOVER_BAND before the next step is due. The step gives the constant
+   beyond LIMIT_SHARE of HOVER_BAND before the next step is due. The step gives the constant
    acceleration a that puts the vehicle, T from now, on a slow return to the target (its speed
    then -e_T / R with R = RETURN_INTERVALS T, e_T its error then), and at least the braking
    that stops a drift away from the target before LIMIT_SHARE of HOVER_BAND: the net force
@@ -62,22 +62,17 @@ OBSERVER_SETTLE_S = 5.0
 EARLY_AFTER_S = 3.0
 """From this long after the hold began or the last step (s; the pistons have moved and the
 observer has seen it), a step comes early when the drift would otherwise take the depth beyond
-EARLY_SHARE of HOVER_BAND before the next step is due."""
+LIMIT_SHARE of HOVER_BAND before the next step is due."""
 RETURN_INTERVALS = 3.0
 """A correction aims to bring the depth back to the target over this many intervals."""
 LIMIT_SHARE = 0.5
 """The hold keeps its estimate of the depth within this share of HOVER_BAND: a drift away from
-the target is stopped before it. The other half of the band is for what the estimate does not
-see: the depth's zero (the Bar30's sample at boot, 6 mm at one sigma on the campaigns' plants),
-a braking that falls short by the buoyancy estimate's error, the drift while the pistons
-move."""
-EARLY_SHARE = 0.7
-"""A step comes early when the drift would take the depth beyond this share of HOVER_BAND
-before the next step is due. Beyond LIMIT_SHARE, since the prediction over the several seconds
-to the next step carries F's error (10 mN is 8 mm over 7 s): a trigger at the limit itself
-would fire on that noise every EARLY_AFTER_S, and the pistons would move every 3 s."""
-BRAKE_ROOM_SHARE = 1.0 / 3.0
-"""A braking is never sized for less room than this share of HOVER_BAND (1 cm of the default
+the target is stopped before it, and a step comes early when the drift would pass it before the
+next step is due. The other half of the band is for what the estimate does not see: the depth's
+zero (the Bar30's sample at boot, 6 mm at one sigma on the campaigns' plants), a braking that
+falls short by the buoyancy estimate's error, the drift while the pistons move."""
+BRAKE_ROOM_SHARE = 0.2
+"""A braking is never sized for less room than this share of HOVER_BAND (6 mm of the default
 3 cm), even at or past the limit: a harder one would stop the drift in a second or two, faster
 than the pistons move and the observer follows, and its error would start a drift the other way
 as fast (the vehicle coasts), the next braking harder still."""
@@ -310,7 +305,7 @@ class QuietHold:
         settled_s = self._since_s if self._last_step_s is None else self._last_step_s
         if not due and now_s - settled_s >= EARLY_AFTER_S:
             ahead = predicted_error_m(model, error, observed.rate_m_s, buoyancy, next_s - now_s)
-            due = abs(ahead) > EARLY_SHARE * release_m  # nearly out before then
+            due = abs(ahead) > LIMIT_SHARE * release_m  # past the limit before then
         step = 0.0
         moves = np.zeros(len(column))
         if self._correcting and due:

@@ -36,12 +36,12 @@ def test_a_step_cancels_the_buoyancy_error_and_brakes_the_drift() -> None:
     accel = -(0.0 + 0.01 / 30.0) / (10.0 + 10.0 / 6.0)
     assert step_for(MODEL, 0.01, 0.0, 0.0, SETTINGS, RELEASE_M) == pytest.approx(
         32.0 * accel / 0.1)
-    # 3 mm deep, sinking at 3 mm/s: stopped before half of HOVER_BAND (1.5 cm), in the 12 mm
-    # left, w^2 / (2 x 12 mm), less the drag that helps.
-    brake = 0.003 ** 2 / (2 * 0.012)
-    assert step_for(MODEL, 0.003, 0.003, 0.0, SETTINGS, RELEASE_M) == pytest.approx(
+    # 8 mm deep, sinking at 3 mm/s: stopped before half of HOVER_BAND (1.5 cm), in the 7 mm
+    # left, w^2 / (2 x 7 mm), less the drag that helps.
+    brake = 0.003 ** 2 / (2 * 0.007)
+    assert step_for(MODEL, 0.008, 0.003, 0.0, SETTINGS, RELEASE_M) == pytest.approx(
         (32.0 * -brake + MODEL.drag_n(0.003)) / 0.1)
-    # 2 cm deep (past half the band), sinking at 3 mm/s: braked as if 1 cm were left (a third
+    # 2 cm deep (past half the band), sinking at 3 mm/s: braked as if 6 mm were left (a fifth
     # of HOVER_BAND), not harder.
     brake = 0.003 ** 2 / (2 * BRAKE_ROOM_SHARE * RELEASE_M)
     assert step_for(MODEL, 0.02, 0.003, 0.0, SETTINGS, RELEASE_M) == pytest.approx(
