@@ -520,17 +520,20 @@ class Runner:
             if self._ended(sim):
                 return
             clock.ticked()
+            # A dead daemon answers nothing: the plant and the MCU run on without holding a
+            # frame for an answer (each would wait out GATE_LIMIT_S of wall-clock time).
+            holds = lockstep and self._daemon_death is None
             # The fixes measured at this tick go out now, the frame answered, and in lockstep
             # the next frame waits for the daemon's answer to the companion's TIMESYNC after
             # them: they join the same tick in every run (and in process).
-            if self._send_fixes(sim) and lockstep and self._companion is not None \
+            if self._send_fixes(sim) and holds and self._companion is not None \
                     and not await self._companion.synchronise(GATE_LIMIT_S):
                 self._gate_expiries += 1
-            if gcs is not None and lockstep:
+            if gcs is not None and holds:
                 await self._hold_for_ground_station()
             if gcs is not None and (sim.tick + 1) % GCS_HEARTBEAT_EVERY_TICKS == 0:
                 gcs.send_heartbeat()
-                if lockstep and not await gcs.synchronise(GATE_LIMIT_S):
+                if holds and not await gcs.synchronise(GATE_LIMIT_S):
                     self._gate_expiries += 1
             if self._ended(sim):  # a request was refused meanwhile
                 return

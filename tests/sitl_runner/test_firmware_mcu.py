@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -55,12 +56,18 @@ def test_a_killed_daemon_leaves_the_firmwares_watchdog_to_surface_the_vehicle(
         pid = int(runner.read_until(r"autopilot daemon started: pid (\d+)").group(1))
         runner.read_until(r"armed at t=", timeout_s=120.0)
         os.kill(pid, signal.SIGKILL)
-        runner.read_until(r"the autopilot daemon exited by itself with status -9 at t=")
+        died_s = float(runner.read_until(
+            r"the autopilot daemon exited by itself with status -9 at t=([\d.]+) s").group(1))
         status, out = runner.finish(timeout_s=300.0)
     finally:
         runner.kill()
     assert status == 1
     assert "sitl: failed at t=40.00 s (2000 ticks)" in out
+    # Once a second the runner's ground station waits for the daemon's TIMESYNC answer; a dead
+    # daemon gives none, and the plant runs on without holding its frames for it.
+    held = re.search(r"(\d+) ground-station exchanges held a frame", out)
+    assert held is not None, out
+    assert int(held[1]) <= int(died_s), (held[0], died_s)
     assert "sitl: FAILED: the autopilot daemon exited by itself with status -9" in out
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
     assert rows[-1, 0] == 40.0  # the truth runs to the end of --duration
