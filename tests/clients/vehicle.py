@@ -20,12 +20,16 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 from pymavlink.dialects.v20 import all as apm
 
 from autopilot.core.state import SystemState
+from autopilot.model.vehicle import load_vehicle
+from sitl.plant import PlantConfig
+from sitl.simulated_mcu import SimulatedMcu
 
 ROOT = Path(__file__).resolve().parents[2]
 HOST = "127.0.0.1"
@@ -193,6 +197,18 @@ class UdpPeer:
         self._socket.close()
 
 
+@cache
+def compile_plant() -> None:
+    """Step a plant once in this process, so that numba has compiled the dynamics and cached them
+    (sitl/__pycache__) before a runner in real time starts. A cold cache (a fresh clone, or
+    sitl/dynamics.py changed) otherwise makes the runner compile between its first ticks, for
+    longer than READY_TIMEOUT_S on a loaded machine, while the test waits on the wall clock:
+    the first real-time vehicle of a run would depend on an earlier test having compiled it."""
+    mcu = SimulatedMcu(load_vehicle(), PlantConfig(), seed=0)
+    state = mcu.state
+    mcu.plant.step(state, state.piston_positions_mm, False, SimulatedMcu.TICK_S)
+
+
 class SitlVehicle:
     """The SITL runner and daemon in real time, its ground-station ports, its files.
 
@@ -203,6 +219,7 @@ class SitlVehicle:
     """
 
     def __init__(self, data_dir: Path, log_dir: Path, extra_args: Sequence[str] = ()) -> None:
+        compile_plant()
         self.data_dir = data_dir
         self.log_dir = log_dir
         self.client_port = free_udp_port()

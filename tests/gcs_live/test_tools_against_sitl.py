@@ -27,6 +27,7 @@ from gcs_scripts.formats import read_mission
 from gcs_scripts.log_cmd import load_record
 from gcs_scripts.mission_files import Item, write_plan
 from gcs_scripts.param_cmd import read_param_file
+from gcs_scripts.plot import FlightRecord
 from tests.clients.vehicle import ROOT, SitlVehicle, is_heartbeat, is_link_notice
 
 TOOL_TIMEOUT_S = 5.0
@@ -34,6 +35,8 @@ TOOL_TIMEOUT_S = 5.0
 PROCESS_TIMEOUT_S = 60.0
 """Wall-clock limit of one tool process, a guard only: the tool's own waits end first (s)."""
 FLY_ATTEMPTS = 3
+LOG_WAIT_HEARTBEATS = 5
+"""Heartbeats (1 Hz) to wait at most for the daemon's tick log to hold the flight's ticks."""
 MISSION = ROOT / "missions" / "depth_hold.toml"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DEFAULT_PLOT_PX = (1200, 900)  # operator.md: plot --size, default 1200x900
@@ -171,22 +174,31 @@ def _fly_steps(vehicle: SitlVehicle, steps: list[tuple[str, ...]]
     raise AssertionError("unreachable: the last attempt asserts")
 
 
-def test_arm_alt_hold_and_depth_are_answered(vehicle: SitlVehicle) -> None:
-    """arm, mode ALT_HOLD, depth 0.3: each tool says what the vehicle answered, and the
-    observer sees the same. Tried again only after the vehicle said its MCU link went silent."""
+@pytest.fixture(scope="module")
+def alt_hold_flight(vehicle: SitlVehicle) -> tuple[int, list[str]]:
+    """arm, mode ALT_HOLD, depth 0.3 by the tools, then disarm: the observer's mark before the
+    flight and each tool's stdout. One flight for the module's tests that read it (the answers,
+    and the tick log it leaves)."""
     try:
         mark, runs = _fly_steps(vehicle, [("arm",), ("mode", "ALT_HOLD"), ("depth", "0.3")])
-        arm, mode, depth = (run.stdout for run in runs)
-        assert arm == ("vehicle answered MAV_CMD_COMPONENT_ARM_DISARM: MAV_RESULT_ACCEPTED\n"
-                       "HEARTBEAT shows armed\n")
-        assert mode == ("vehicle answered MAV_CMD_DO_SET_MODE: MAV_RESULT_ACCEPTED\n"
-                        "HEARTBEAT shows mode ALT_HOLD\n")
-        assert depth == "POSITION_TARGET_GLOBAL_INT shows target depth 0.300 m\n"
-        vehicle.wait_for(lambda m: is_heartbeat(m) and m.custom_mode == ALT_HOLD,
-                         TOOL_TIMEOUT_S, "HEARTBEAT in ALT_HOLD", since=mark)
-        vehicle.wait_for(_target_depth(0.3), TOOL_TIMEOUT_S, "target depth 0.3 m", since=mark)
     finally:
         gcs(vehicle, "disarm", "--force")  # it may be under water
+    return mark, [run.stdout for run in runs]
+
+
+def test_arm_alt_hold_and_depth_are_answered(vehicle: SitlVehicle,
+                                            alt_hold_flight: tuple[int, list[str]]) -> None:
+    """arm, mode ALT_HOLD, depth 0.3: each tool says what the vehicle answered, and the
+    observer sees the same. Tried again only after the vehicle said its MCU link went silent."""
+    mark, (arm, mode, depth) = alt_hold_flight
+    assert arm == ("vehicle answered MAV_CMD_COMPONENT_ARM_DISARM: MAV_RESULT_ACCEPTED\n"
+                   "HEARTBEAT shows armed\n")
+    assert mode == ("vehicle answered MAV_CMD_DO_SET_MODE: MAV_RESULT_ACCEPTED\n"
+                    "HEARTBEAT shows mode ALT_HOLD\n")
+    assert depth == "POSITION_TARGET_GLOBAL_INT shows target depth 0.300 m\n"
+    vehicle.wait_for(lambda m: is_heartbeat(m) and m.custom_mode == ALT_HOLD,
+                     TOOL_TIMEOUT_S, "HEARTBEAT in ALT_HOLD", since=mark)
+    vehicle.wait_for(_target_depth(0.3), TOOL_TIMEOUT_S, "target depth 0.3 m", since=mark)
 
 
 def _png_size(path: Path) -> tuple[int, int]:
@@ -200,15 +212,28 @@ def _png_size(path: Path) -> tuple[int, int]:
     return int(width), int(height)
 
 
-def test_plot_of_the_run_writes_the_figure(vehicle: SitlVehicle, tmp_path: Path) -> None:
+def _flushed_record(vehicle: SitlVehicle, run: Path) -> FlightRecord:
+    """The figure data of the run's tick log once it has the flight's targets (the daemon
+    flushes the log at least once a second, so the last second may not be in the file yet):
+    read again after each of the vehicle's next LOG_WAIT_HEARTBEATS heartbeats, then as it is."""
+    for _ in range(LOG_WAIT_HEARTBEATS):
+        record = load_record(run)
+        if record.has("target_depth_m"):
+            return record
+        vehicle.wait_for(is_heartbeat, TOOL_TIMEOUT_S, "HEARTBEAT", since=vehicle.observer.mark())
+    return load_record(run)
+
+
+def test_plot_of_the_run_writes_the_figure(vehicle: SitlVehicle, tmp_path: Path,
+                                           alt_hold_flight: tuple[int, list[str]]) -> None:
     """The run's log folder (the daemon writes log.bin and gcs.tlog there, flushed each
-    second) gives a PNG of the documented size; the tick log holds every panel's data and
-    every column of the tick record, and a .tlog plot takes --size."""
+    second) gives a PNG of the documented size; the tick log of the ALT_HOLD flight holds every
+    panel's data and every column of the tick record, and a .tlog plot takes --size."""
     runs = [p for p in vehicle.log_dir.iterdir() if p.is_dir()]
     assert len(runs) == 1, runs
+    record = _flushed_record(vehicle, runs[0])
     ticks = read_binlog(runs[0] / "log.bin")
     assert ticks.columns == TickRecord.columns() and len(ticks.data) > 50
-    record = load_record(runs[0])
     missing = [name for name in ("depth_m", "target_depth_m", "roll_deg", "target_roll_deg",
                                  "pitch_deg", "target_pitch_deg", "yaw_deg", "piston_fl_mm",
                                  "piston_fr_mm") if not record.has(name)]
