@@ -22,6 +22,7 @@ from typing import Any
 import pytest
 
 from autopilot.core.autopilot import TickRecord
+from autopilot.core.params import default_param_specs
 from gcs_scripts.binlog import read_binlog
 from gcs_scripts.formats import read_mission
 from gcs_scripts.log_cmd import load_record
@@ -35,6 +36,9 @@ TOOL_TIMEOUT_S = 5.0
 PROCESS_TIMEOUT_S = 60.0
 """Wall-clock limit of one tool process, a guard only: the tool's own waits end first (s)."""
 FLY_ATTEMPTS = 3
+GOTO_RATE_M_S = 0.15
+"""The goto test's yo vertical rate (NAV_RATE_ECO; its default is 0.03 m/s)."""
+DEFAULTS = {spec.name: spec.default for spec in default_param_specs()}
 LOG_WAIT_HEARTBEATS = 5
 """Heartbeats (1 Hz) to wait at most for the daemon's tick log to hold the flight's ticks."""
 MISSION = ROOT / "missions" / "depth_hold.toml"
@@ -256,15 +260,22 @@ def _is_text(start: str) -> Any:
     return accept
 
 
-def test_goto_is_a_guided_position_target_on_the_daemon(vehicle: SitlVehicle) -> None:
+def test_goto_is_a_guided_position_target_on_the_daemon(vehicle: SitlVehicle,
+                                                        tmp_path: Path) -> None:
     """goto X Y: MAV_CMD_DO_REPOSITION switches the armed daemon to GUIDED and glides there
     (dead reckoning as the position source: SITL's default --fixes none); the stored mission
     is not replaced. Tried again only after the vehicle said its MCU link went silent. Armed in
     ALT_HOLD: armed in STABILIZE, the pause between the arm and goto tools (each its own
-    process and heartbeat) can outlast FS_GCS_TIMEOUT, and the GCS failsafe then holds."""
+    process and heartbeat) can outlast FS_GCS_TIMEOUT, and the GCS failsafe then holds. The
+    yo's vertical rate is GOTO_RATE_M_S (NAV_RATE_ECO, loaded with NAV_DR_ENABLE by one tool):
+    its depth target reaches 0.6 m from the surface in 4 s rather than the default's 20."""
     before = ok(vehicle, "mission", "show")
+    guided, restore = tmp_path / "guided.param", tmp_path / "restore.param"
+    guided.write_text(f"NAV_DR_ENABLE 1\nNAV_RATE_ECO {GOTO_RATE_M_S:g}\n")
+    restore.write_text("".join(f"{name} {DEFAULTS[name]:g}\n"
+                               for name in ("NAV_DR_ENABLE", "NAV_RATE_ECO")))
     try:
-        ok(vehicle, "param", "set", "NAV_DR_ENABLE", "1")
+        ok(vehicle, "param", "load", str(guided))
         mark, runs = _fly_steps(vehicle, [("mode", "ALT_HOLD"), ("arm",),
                                            ("goto", "1", "0.5", "--depth", "0.6")])
         assert runs[2].stdout == (
@@ -278,4 +289,4 @@ def test_goto_is_a_guided_position_target_on_the_daemon(vehicle: SitlVehicle) ->
         assert ok(vehicle, "mission", "show") == before
     finally:
         gcs(vehicle, "disarm", "--force")
-        gcs(vehicle, "param", "set", "NAV_DR_ENABLE", "0")
+        gcs(vehicle, "param", "load", str(restore))
