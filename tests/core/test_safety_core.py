@@ -77,14 +77,15 @@ def test_warning_depth_then_critical_depth_each_after_its_persistence() -> None:
 
 def test_an_active_failsafe_repeats_its_message_every_fs_repeat_s_until_it_clears() -> None:
     rig = Rig()
+    rig.params.set("FS_REPEAT_S", 5.0)  # a quarter of the default 20 s: the same periods, sooner
     rig.armed_in(Mode.ALT_HOLD, depth_m=1.0)
-    rig.run(65.0, leak=True)
-    assert rig.texts() == ["Failsafe: leak detected, surfacing"] * 4  # at 0, 20, 40, 60 s
+    rig.run(16.25, leak=True)
+    assert rig.texts() == ["Failsafe: leak detected, surfacing"] * 4  # at 0, 5, 10, 15 s
     rig.run(1.0, leak=False)
-    rig.run(60.0)
+    rig.run(15.0)
     assert rig.texts() == ["Failsafe cleared: leak detected"]
     rig.params.set("FS_REPEAT_S", 0.0)
-    rig.run(65.0, leak=True)
+    rig.run(16.25, leak=True)
     assert rig.texts() == ["Failsafe: leak detected, surfacing"], "FS_REPEAT_S 0: once"
 
 
