@@ -87,11 +87,11 @@ GATE_LIMIT_S = 1.0
 """Lockstep: longest wall-clock hold of a frame for a ground-station request in flight (s);
 below SITL_MCU_TIMEOUT_S, so that the daemon's wall-clock link watchdog stays quiet."""
 STARTUP_TIMEOUT_S = 30.0
+"""Wall-clock time the started daemon has to open the pty, send a heartbeat, answer (s)."""
 SITL_MCU_TIMEOUT_S = 2.0
 """The daemon's wall-clock MCU-link timeout under SITL (the vehicle's default is 0.3 s): on a
 loaded machine the simulator process can be descheduled for a few hundred ms, and that is not a
 lost link. The MCU emulator's own 500 ms watchdog still runs on vehicle time."""
-"""Wall-clock time the started daemon has to open the pty, send a heartbeat, answer (s)."""
 FIRST_FRAME_REPEAT_S = 0.5
 """Wall-clock period at which tick 0's frame is repeated until the first command (s)."""
 STOP_TIMEOUT_S = 10.0
