@@ -186,11 +186,12 @@ class ParamStore:
                 nothing is changed.
         """
         spec = self.spec(name)
-        reason = spec.refusal(float(value))
+        value = float(value)
+        reason = spec.refusal(value)
         if reason is not None:
             raise ParamError(reason)
         # A limit as PARAM_SET's float32 carries it (0.2 -> 0.2000000030) is the limit.
-        value = min(max(float(value), spec.minimum), spec.maximum)
+        value = min(max(value, spec.minimum), spec.maximum)
         index = self._index[name]
         if self._values[index] != value:
             self._values[index] = value
