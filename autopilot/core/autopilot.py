@@ -33,7 +33,13 @@ from autopilot.core.arming import ArmingInputs, prearm_failures
 from autopilot.core.closed_loop import MAX_CONTROL_DT_S, ClosedLoop, mode_command
 from autopilot.core.control import ControlOutput
 from autopilot.core.energy import PistonEnergy
-from autopilot.core.estimation import Estimate, EstimatorState, estimate_step, recapture_surface
+from autopilot.core.estimation import (
+    Estimate,
+    EstimatorState,
+    end_surface_fit,
+    estimate_step,
+    recapture_surface,
+)
 from autopilot.core.failsafe import FailsafeMonitor, failsafe_inputs, response_mode
 from autopilot.core.guided_goto import GuidedGoto
 from autopilot.core.hardware_checks import HardwareChecks
@@ -365,6 +371,7 @@ class Autopilot:
                 self._messages.extend(StatusText(Severity.CRITICAL, t) for t in texts)
                 return Decision(False, texts[0])
         self._armed = True
+        self._estimator = end_surface_fit(self._estimator)
         self._control.restart()
         self._messages.append(StatusText(Severity.INFO, "Armed"))
         return Decision(True)
@@ -468,6 +475,8 @@ class Autopilot:
         if estimate.depth_m > settings.surface_depth_m:
             return Decision(False, f"not at the surface: depth {estimate.depth_m:.2f} m")
         self._estimator = recapture_surface(self._estimator, settings.water_density_kg_m3)
+        if self._armed:
+            self._estimator = end_surface_fit(self._estimator)
         self._messages.append(StatusText(
             Severity.INFO, f"Surface pressure {estimate.pressure_pa:.0f} Pa"
         ))

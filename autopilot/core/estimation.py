@@ -1,7 +1,12 @@
 """State estimation from one sensor frame per tick: depth, vertical speed, attitude, pistons.
 
 - Depth is `(p - p_surface) / (rho * g)` with rho from WATER_DENSITY. The surface pressure is
-  the first valid pressure sample after boot and can be re-captured while at the surface.
+  the pressure at the first valid sample after boot, taken from a straight line fitted to the
+  valid samples of the first SURFACE_FIT_S (or up to arming, if that comes first): one Bar30
+  sample carries a few mm of noise and quantisation, the line's value at its start about a third
+  of that, and a vehicle already moving (a heavy one sinking from rest, a daemon restarted under
+  way) does not bias it as a mean would. It can be re-captured while at the surface, and is
+  fitted again from there while disarmed.
   A pressure sample is valid when the MCU reports no BARO_FAULT, it is finite, the depth it gives
   lies within the Bar30's span (-1 m .. 300 m), and it does not imply a vertical speed above
   FS_DEPTH_RATE since the last valid one (after twice FS_DEPTH_TIMEOUT without a valid sample,
@@ -18,6 +23,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -28,6 +34,12 @@ from autopilot.model.hydrostatics import GRAVITY_M_S2
 DEPTH_SPAN_M: tuple[float, float] = (-1.0, 300.0)
 QUATERNION_NORM_TOLERANCE = 0.1
 PISTON_MEASURED_SPAN_MM: tuple[float, float] = (-5.0, 105.0)
+SURFACE_FIT_S = 0.5
+"""How long after the first valid pressure sample the surface line is fitted, s."""
+SURFACE_FIT_TOLERANCE_PA = 300.0
+"""A sample further than this from the line so far (3 cm of water, about five times the noise of
+the difference between two Bar30 samples) ends the fit: the vehicle was moved in a way a line
+does not follow."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,13 +98,70 @@ class Estimate:
 
 
 @dataclass(frozen=True, slots=True)
+class SurfaceFit:
+    """A least-squares line through the valid pressure samples of the surface window; times and
+    pressures relative to its first sample.
+
+    Attributes:
+        t0_s, p0_pa: the first sample's vehicle time (s) and pressure (Pa).
+        samples: how many samples the fit holds.
+        sum_t, sum_tt, sum_p, sum_tp: the sums of the regression, s, s^2, Pa, Pa s.
+        closed: no further sample joins it.
+    """
+
+    t0_s: float
+    p0_pa: float
+    samples: int = 1
+    sum_t: float = 0.0
+    sum_tt: float = 0.0
+    sum_p: float = 0.0
+    sum_tp: float = 0.0
+
+    closed: bool = False
+
+    @property
+    def pressure_pa(self) -> float:
+        """The line's value at the first sample: the surface reference, Pa."""
+        return self.p0_pa + self._line()[0]
+
+    def add(self, t_s: float, pressure_pa: float) -> SurfaceFit:
+        """The fit after one more valid sample: with it, or closed (after the window, or off the
+        line by more than SURFACE_FIT_TOLERANCE_PA; off the mean while the line has fewer than
+        10 samples, too few to extrapolate)."""
+        if self.closed:
+            return self
+        t, p = t_s - self.t0_s, pressure_pa - self.p0_pa
+        intercept, slope = self._line()
+        expected = intercept + slope * t if self.samples >= 10 else self.sum_p / self.samples
+        if t > SURFACE_FIT_S or abs(p - expected) > SURFACE_FIT_TOLERANCE_PA:
+            return dataclasses.replace(self, closed=True)
+        return SurfaceFit(self.t0_s, self.p0_pa, self.samples + 1, self.sum_t + t,
+                          self.sum_tt + t * t, self.sum_p + p, self.sum_tp + t * p)
+
+    def _line(self) -> tuple[float, float]:
+        """Intercept (Pa, relative to p0) and slope (Pa/s); level through p0 below 3 samples."""
+        n = self.samples
+        det = n * self.sum_tt - self.sum_t * self.sum_t
+        if n < 3 or det <= 0.0:
+            return 0.0, 0.0
+        intercept = (self.sum_p * self.sum_tt - self.sum_t * self.sum_tp) / det
+        return intercept, (n * self.sum_tp - self.sum_t * self.sum_p) / det
+
+
+@dataclass(frozen=True, slots=True)
 class EstimatorState:
-    """What the estimator remembers; `estimate` is None before the first frame."""
+    """What the estimator remembers; `estimate` is None before the first frame, `surface` before
+    the first valid pressure sample."""
 
     estimate: Estimate | None = None
-    surface_pressure_pa: float = math.nan
+    surface: SurfaceFit | None = None
     last_depth_t_s: float = -math.inf
     last_imu_t_s: float = -math.inf
+
+    @property
+    def surface_pressure_pa(self) -> float:
+        """The surface reference, Pa; NaN before the first valid pressure sample."""
+        return math.nan if self.surface is None else self.surface.pressure_pa
 
 
 def depth_from_pressure_m(pressure_pa: float, surface_pressure_pa: float, rho: float) -> float:
@@ -122,9 +191,11 @@ def estimate_step(
     t_s = frame.mcu_time_us * 1e-6
     previous = state.estimate
     dt_s = 0.0 if previous is None else max(0.0, t_s - previous.t_s)
-    surface_pa = state.surface_pressure_pa
-    if math.isnan(surface_pa) and _pressure_usable(frame):
-        surface_pa = frame.pressure_pa
+    surface = state.surface
+    first_sample = surface is None and _pressure_usable(frame)
+    if first_sample:
+        surface = SurfaceFit(t_s, frame.pressure_pa)
+    surface_pa = math.nan if surface is None else surface.pressure_pa
 
     depth_m = 0.0 if previous is None else previous.depth_m
     rate_m_s = 0.0 if previous is None else previous.depth_rate_m_s
@@ -146,6 +217,8 @@ def estimate_step(
                                            1.0 / config.vz_time_constant_s)
             depth_valid = True
             last_depth_t = t_s
+            if surface is not None and not first_sample:
+                surface = surface.add(t_s, frame.pressure_pa)
 
     imu_valid = _imu_usable(frame)
     last_imu_t = state.last_imu_t_s
@@ -164,11 +237,19 @@ def estimate_step(
         t_s, depth_m, rate_m_s, roll, pitch, yaw, rates, pistons, frame.pressure_pa, surface_pa,
         depth_valid, imu_valid, t_s - last_depth_t, t_s - last_imu_t,
     )
-    return EstimatorState(estimate, surface_pa, last_depth_t, last_imu_t)
+    return EstimatorState(estimate, surface, last_depth_t, last_imu_t)
+
+
+def end_surface_fit(state: EstimatorState) -> EstimatorState:
+    """No further sample joins the surface fit (on arming: the vehicle may move from now on)."""
+    if state.surface is None or state.surface.closed:
+        return state
+    return dataclasses.replace(state, surface=dataclasses.replace(state.surface, closed=True))
 
 
 def recapture_surface(state: EstimatorState, rho_kg_m3: float) -> EstimatorState:
-    """Take the latest valid pressure as the surface reference (depth becomes 0).
+    """Take the latest valid pressure as the surface reference (depth becomes 0), and refine it by
+    the line through it and the next SURFACE_FIT_S of samples as at boot.
 
     Args:
         state: the current state; its latest frame must have had a valid depth.
@@ -188,8 +269,8 @@ def recapture_surface(state: EstimatorState, rho_kg_m3: float) -> EstimatorState
         estimate.yaw_rad, estimate.rate_body_rad_s, estimate.piston_mm, estimate.pressure_pa,
         estimate.pressure_pa, True, estimate.imu_valid, estimate.depth_age_s, estimate.imu_age_s,
     )
-    return EstimatorState(new_estimate, estimate.pressure_pa, state.last_depth_t_s,
-                          state.last_imu_t_s)
+    return EstimatorState(new_estimate, SurfaceFit(estimate.t_s, estimate.pressure_pa),
+                          state.last_depth_t_s, state.last_imu_t_s)
 
 
 def _track(

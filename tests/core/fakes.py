@@ -74,9 +74,9 @@ class Rig:
         return result
 
     def armed_in(self, mode: Mode, depth_m: float = 1.0) -> None:
-        """Boot at the surface, descend the readings to `depth_m` (0.5 m/s), let the depth filter
-        settle, arm and enter `mode`."""
-        self.run(0.2)
+        """Boot at the surface (its zero is fitted over the first half second), descend the
+        readings to `depth_m` (0.5 m/s), let the depth filter settle, arm and enter `mode`."""
+        self.run(0.6)
         steps = max(1, round(abs(depth_m) / 0.01))
         for k in range(1, steps + 1):
             self.depth_m = depth_m * k / steps

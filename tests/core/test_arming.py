@@ -82,7 +82,7 @@ def test_inconsistent_parameters() -> None:
 
 def test_depth_not_sane() -> None:
     rig = Rig()
-    rig.run(0.2)  # the surface reference is the first sample
+    rig.run(0.6)  # the surface reference is fitted over the first half second
     for k in range(70):  # the pressure falls as if 0.7 m above the surface: not in water
         rig.depth_m = -0.01 * (k + 1)
         rig.run(0.02)

@@ -89,7 +89,7 @@ def test_recapture_surface_pressure_only_at_the_surface() -> None:
     assert rig.autopilot.recapture_surface_pressure().accepted
     assert rig.autopilot.status().surface_pressure_pa == pytest.approx(
         SURFACE_PA + RHO * 9.80665 * 0.05)
-    rig.run(0.1)
+    rig.run(0.6)
     assert rig.autopilot.status().depth_m == pytest.approx(0.0, abs=1e-3)
     for k in range(50):
         rig.depth_m = 0.05 + 0.01 * (k + 1)

@@ -10,6 +10,7 @@ from autopilot.core.estimation import (
     EstimatorConfig,
     EstimatorState,
     depth_from_pressure_m,
+    end_surface_fit,
     estimate_step,
     recapture_surface,
 )
@@ -47,6 +48,45 @@ def test_surface_pressure_captured_from_the_first_valid_frame() -> None:
     assert state.estimate is not None and state.estimate.depth_m == 0.0
 
 
+def test_surface_pressure_is_fitted_over_the_first_half_second() -> None:
+    rng = np.random.default_rng(5)
+    errors = []
+    for _ in range(200):
+        noise_pa = rng.normal(0.0, 40.0, 100)  # the SITL's Bar30
+        state = EstimatorState()
+        for k, noise in enumerate(noise_pa):
+            state = estimate_step(CONFIG, state, frame(k, pressure_pa=SURFACE_PA + float(noise)),
+                                  None, False)
+        assert state.surface is not None
+        assert state.surface.samples == 26 and state.surface.closed  # 0 .. 0.5 s
+        errors.append(state.surface_pressure_pa - SURFACE_PA)
+    assert float(np.std(errors)) < 40.0 / 2, "one sample alone has the Bar30's whole noise"
+
+
+def test_a_vehicle_moving_at_boot_has_its_zero_where_it_started() -> None:
+    state = _run([0.2 + 0.1 * 0.02 * k for k in range(100)])  # descending at 0.1 m/s
+    np.testing.assert_allclose(state.surface_pressure_pa, SURFACE_PA + RHO * G * 0.2, atol=1e-6)
+
+
+def test_a_vehicle_pushed_down_after_boot_ends_the_fit() -> None:
+    state = _run([0.0] * 15 + [0.01 * k for k in range(1, 30)])  # pushed down at 0.5 m/s
+    assert state.surface is not None and state.surface.closed and state.surface.samples < 20
+    assert abs(depth_from_pressure_m(state.surface_pressure_pa, SURFACE_PA, RHO)) < 0.01
+
+
+def test_the_fit_ends_when_told() -> None:
+    state = end_surface_fit(_run([0.0] * 5))
+    state = _run([0.1] * 5, state)
+    np.testing.assert_allclose(state.surface_pressure_pa, SURFACE_PA, atol=1e-6)
+
+
+def test_a_spike_at_boot_stays_out_of_the_zero() -> None:
+    depths = [0.0] * 50
+    depths[5] = 0.2
+    state = _run(depths)
+    np.testing.assert_allclose(state.surface_pressure_pa, SURFACE_PA, atol=1e-6)
+
+
 def test_tracker_follows_a_descent_without_lag_and_smooths_noise() -> None:
     rate = 0.1
     state = _run([rate * 0.02 * k for k in range(1500)])  # 30 s at 0.1 m/s
@@ -74,6 +114,15 @@ def test_recapture_surface_zeroes_depth() -> None:
     state = _run([0.05] * 5, state)
     assert state.estimate is not None
     np.testing.assert_allclose(state.estimate.depth_m, 0.0, atol=1e-9)
+
+
+def test_recapture_averages_the_new_surface_again() -> None:
+    state = _run([0.3] * 60)
+    state = recapture_surface(state, RHO)
+    state = _run([0.3 + 0.01 * 0.02 * k for k in range(1, 61)], state)  # sinking at 1 cm/s
+    assert state.surface is not None and state.surface.samples == 26
+    np.testing.assert_allclose(state.surface_pressure_pa,
+                               SURFACE_PA + RHO * G * 0.3, rtol=0, atol=1e-6)
 
 
 def test_attitude_from_quaternion() -> None:
