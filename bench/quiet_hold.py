@@ -1,6 +1,7 @@
 """The quiet hold's trade-off: depth error against piston duty for a sweep of its settings.
 
     PYTHONPATH=. .venv/bin/python -m bench.quiet_hold [--png docs/quiet-hold.png] [--hold 180]
+    PYTHONPATH=. .venv/bin/python -m bench.quiet_hold --seeds 1,2,3,4 [--hold 150]
 
 Each setting flies the same hold on the same plant (tests.closed_loop.harness.PERTURBED, seed
 1, lockstep): the default controller (CTRL_TYPE 2), booted at rest 0.6 m down a little off
@@ -10,7 +11,8 @@ depth error's RMS and largest value, the pistons' energy per hour of hold (the p
 current model). The sweep: HOLD_INTERVAL at the default deadband, HOLD_DBAND at the default
 interval, the hover latch alone (HOLD_DBAND 0) and the controller alone (HOVER_BAND 0: CTRL_TYPE
 2 in control all the time, the tight hold). The settings run two at a time in worker processes;
-the wall time and the load average are printed with the figures.
+the wall time and the load average are printed with the figures. `--seeds` flies the default
+setting only, once per plant seed (the Bar30's noise and the plant's draws), instead of the sweep.
 """
 
 from __future__ import annotations
@@ -58,9 +60,9 @@ class Figures:
     energy_j_h: float
 
 
-def fly(label: str, params: dict[str, float], hold_s: float) -> Figures:
-    """One setting's hold, measured from the truth."""
-    loop = Loop(params=params, start_depth_m=0.6, pistons_mm=(NEUTRAL_MM + 0.5,) * 4)
+def fly(label: str, params: dict[str, float], hold_s: float, seed: int = 1) -> Figures:
+    """One setting's hold on the plant of `seed`, measured from the truth."""
+    loop = Loop(params=params, start_depth_m=0.6, pistons_mm=(NEUTRAL_MM + 0.5,) * 4, seed=seed)
     loop.run(5.0)
     loop.arm(Mode.ALT_HOLD)
     assert loop.autopilot.set_guided_target(depth_m=TARGET_M).accepted
@@ -118,10 +120,16 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--png", type=Path, help="draw the trade-off into this PNG")
     parser.add_argument("--hold", type=float, default=180.0, help="seconds of hold measured")
+    parser.add_argument("--seeds", default="",
+                        help="comma-separated plant seeds: the default setting on each, no sweep")
     args = parser.parse_args()
+    seeds = [int(text) for text in args.seeds.split(",") if text.strip()]
+    jobs = ([(f"default, seed {seed}", {}, seed) for seed in seeds] if seeds
+            else [(label, params, 1) for label, params in SWEEP])
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=2) as pool:
-        futures = [pool.submit(fly, label, params, args.hold) for label, params in SWEEP]
+        futures = [pool.submit(fly, label, params, args.hold, seed)
+                   for label, params, seed in jobs]
         figures = [f.result() for f in futures]
     wall_s = time.perf_counter() - start
     print(f"hold {args.hold:g} s at {TARGET_M} m on the perturbed plant, CTRL_TYPE 2; "
@@ -131,7 +139,7 @@ def main() -> None:
     for f in figures:
         print(f"| {f.label} | {f.moving_pct:.2f} % | {f.travel_mm_min:.1f} mm/min | "
               f"{f.rms_mm:.1f} mm | {f.max_mm:.1f} mm | {f.energy_j_h:.0f} J/h |")
-    if args.png is not None:
+    if args.png is not None and not seeds:
         draw(figures, args.png)
         print(f"drawn: {args.png}")
 

@@ -10,7 +10,13 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
    strokes, what makes the vehicle drift (M w' = F - D(w)). Under the PIDs it runs on every
    tick of a mode that hovers; under CTRL_TYPE 2, whose own observer estimates the same, it
    takes that estimate over as the hold begins and hands it back as the hold ends
-   (`take_over`, `heave.heave_resume`).
+   (`take_over`, `heave.heave_resume`). Its offset is uncertain by 5-20 mN (OBSERVER_SIGMA_N:
+   the Bar30's noise through the depth's second derivative and a 32 kg inertia, CTRL_TYPE 2's
+   faster estimate taken over), where the smallest step is 10 mN. So while the latch is closed
+   a least-squares fit of the heave equation to the depth since the pistons last moved
+   (`autopilot.core.buoyancy_fit`, at most the last 30-60 s) estimates the offset too, to 1-3
+   mN after 10 s, and F is the two weighed by their variances (`offset_n`), the fit counted
+   once it has FIT_MIN_S.
 2. Deadband with hysteresis on the depth error e and on where the vehicle will be one interval
    T = HOLD_INTERVAL from now if nothing changes, e + w T + F' T^2 / 2 with F' = (F - D(w)) / M
    (a step now is the last chance before T): a correction starts when either leaves
@@ -26,12 +32,10 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
 4. Off the target (beyond HOLD_HYST x HOLD_DBAND) the measured drift, not F, says which way a
    step may go (`directed`): no step away from the target (one braking a return) until the
    vehicle is seen coming back, its error RETURN_SEEN_M smaller than the furthest it went since
-   the last step and still shrinking; outside the deadband a step that does not brake a return
-   goes towards the target by at least the smallest step there is. F is what the depth's
-   second derivative says through a 32 kg inertia, so it is uncertain by a few to 20 mN (the
-   Bar30's noise, CTRL_TYPE 2's faster estimate taken over, the plant's added mass and drag off
-   the model's) where the smallest step is 10 mN: F alone may say "it is about to come back"
-   while it is not, and the step it sizes would push the vehicle further out.
+   the last step and still shrinking, or moving back faster than RETURN_RATE_M_S; outside the
+   deadband a step that does not brake a return goes towards the target by at least the
+   smallest step there is. F, within its error, may say "it is about to come back" while it
+   is not, and the step it sizes would push the vehicle further out.
 
 The vehicle drifts freely between steps (M = 32 kg against a linear damping of M / 20 s: a
 5 mm/s drift coasts 10 cm), so the step brakes the drift as well as cancelling the buoyancy
@@ -52,11 +56,23 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from autopilot.core.buoyancy_fit import RollingBuoyancyFit
 from autopilot.core.heave import HeaveModel, ObserverState, observer_step
 
 OBSERVER_RAD_S = 0.4
 """Bandwidth of the hold's observer (rad/s): slow, since the buoyancy error changes only with
 the strokes, which it measures, and the Bar30's 2 mm of noise must not become buoyancy steps."""
+OBSERVER_SIGMA_N = 0.01
+"""The observer's buoyancy offset is taken to be this uncertain (N, one sigma) where it is
+weighed against the fit's."""
+FIT_MIN_S = 5.0
+"""The fit (`RollingBuoyancyFit`) counts once its window is this long (s): over a shorter one
+its residuals understate its error (the pistons' last move, the plant's pitch and heave
+coupling) and it is tens of mN off where it says a few."""
+FIT_SPAN_S = 60.0
+"""The fit's window: the last 30 to 60 s (`RollingBuoyancyFit`)."""
+RETURN_RATE_M_S = 0.0005
+"""Or seen coming back at this speed (m/s; the observer's speed is good to about 0.2 mm/s)."""
 OBSERVER_SETTLE_S = 5.0
 """The first step of a hold comes no sooner than this after it began (s), unless early."""
 EARLY_AFTER_S = 3.0
@@ -209,6 +225,7 @@ class QuietHold:
         self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s: float | None = None
         self._furthest_m = 0.0
+        self._fit = RollingBuoyancyFit(FIT_SPAN_S)
         self._correcting = False
         self._next_piston = 0
         self.stepped = False
@@ -267,6 +284,20 @@ class QuietHold:
         else:
             self._observer = observer_step(model, self._observer, depth_m, force_n,
                                            OBSERVER_RAD_S, dt_s)
+        if self._since_s is not None:
+            self._fit.add(model, depth_m, self._observer.rate_m_s, force_n, dt_s)
+
+    def offset_n(self) -> float:
+        """The buoyancy offset the hold steps from (N, down): the observer's and the fit's,
+        weighed by their variances (the fit counted once its window has FIT_MIN_S)."""
+        assert self._observer is not None
+        observed = self._observer.offset_n
+        fitted = self._fit.offset()
+        if fitted is None or self._fit.window_s < FIT_MIN_S:
+            return observed
+        offset, sigma = fitted
+        weight = OBSERVER_SIGMA_N ** 2 / (OBSERVER_SIGMA_N ** 2 + sigma ** 2)
+        return weight * offset + (1.0 - weight) * observed
 
     def step(self, settings: QuietHoldSettings, column: NDArray[np.float64], target_m: float,
              release_m: float, now_s: float) -> NDArray[np.float64]:
@@ -284,11 +315,13 @@ class QuietHold:
         assert observed is not None and model is not None, "observe() comes first"
         if self._since_s is None:
             self._since_s = now_s
+            self._fit.restart()
         error = observed.depth_m - target_m
         self._furthest_m = max(self._furthest_m, abs(error))
+        buoyancy = self._force_n + self.offset_n()
         returning = (error * observed.rate_m_s < 0.0
-                     and abs(error) < self._furthest_m - RETURN_SEEN_M)
-        buoyancy = self._force_n + observed.offset_n
+                     and (abs(error) < self._furthest_m - RETURN_SEEN_M
+                          or abs(observed.rate_m_s) > RETURN_RATE_M_S))
         predicted = predicted_error_m(model, error, observed.rate_m_s, buoyancy,
                                       settings.interval_s)
         outer = settings.deadband_m
@@ -318,6 +351,7 @@ class QuietHold:
                 self._next_piston = (self._next_piston + moved) % len(column)
                 self._last_step_s = now_s
                 self._furthest_m = abs(error)
+                self._fit.restart()
                 self.stepped = True
         self.last = HoldEstimate(error, observed.rate_m_s, buoyancy, self._correcting, step)
         return moves

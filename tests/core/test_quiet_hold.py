@@ -95,6 +95,18 @@ def test_a_step_away_from_the_target_waits_until_the_vehicle_is_seen_coming_back
     np.testing.assert_allclose(steps[0][1], [MIN_STEP_MM, 0.0, 0.0, 0.0])
 
 
+def test_a_vehicle_moving_back_fast_enough_is_seen_coming_back() -> None:
+    # The same, rising at 1 mm/s (twice RETURN_RATE_M_S): coming back, so the plan's step,
+    # braking the return (the pistons go in), stands.
+    hold = QuietHold()
+    hold.take_over(ObserverState(0.512, -0.001, 0.0))
+    steps = _hold(hold, 0.0, 1.0, 0.512, -0.001, -0.03)
+    assert [round(t, 2) for t, _ in steps] == [0.0]
+    expected = step_for(MODEL, 0.012, -0.001, -0.03, SETTINGS, RELEASE_M)
+    assert 0.2 < expected < 0.4
+    assert np.sum(steps[0][1]) == pytest.approx(-4 * expected, rel=0.1)
+
+
 def _hold(hold: QuietHold, t0_s: float, seconds: float, depth_m: float, rate_m_s: float,
           force_n: float) -> list[tuple[float, np.ndarray]]:
     """Feed a hold a vehicle at a fixed depth and speed (the observer believes it: its model's
