@@ -85,8 +85,9 @@ LIMIT_SHARE = 0.5
 """The hold keeps its estimate of the depth within this share of HOVER_BAND: a drift away from
 the target is stopped before it, and a step comes early when the drift would pass it before the
 next step is due. The other half of the band is for what the estimate does not see: the depth's
-zero (the Bar30's sample at boot, 6 mm at one sigma on the campaigns' plants), a braking that
-falls short by the buoyancy estimate's error, the drift while the pistons move."""
+zero (fitted over the first half second; as one sample it was 6 mm off at one sigma on the
+campaigns' plants), a braking that falls short by the buoyancy estimate's error, the drift
+while the pistons move."""
 BRAKE_ROOM_SHARE = 0.2
 """A braking is never sized for less room than this share of HOVER_BAND (6 mm of the default
 3 cm), even at or past the limit: a harder one would stop the drift in a second or two, faster
