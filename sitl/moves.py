@@ -13,6 +13,10 @@ end of the run).
 - moving_fraction: the share of the last `tail_s`'s ticks in which a piston moved.
 - max_tilt_deg: the largest |roll| or |pitch| from the move's first tick until settled (over
   the whole move when it never settles).
+- submerged_tilt_deg: the same from the first tick the vehicle is fully under the water
+  (`sitl.plant.Plant.fully_submerged`), so without the attitude it floats at before it leaves the
+  surface: the whole of max_tilt_deg for a move that starts submerged; NaN when it was not
+  submerged before it settled, or nobody said when it was.
 """
 
 from __future__ import annotations
@@ -40,10 +44,12 @@ class MoveFigures:
     travel_mm_per_min: float
     moving_fraction: float
     max_tilt_deg: float
+    submerged_tilt_deg: float
 
 
 def move_figures(t: FloatArray, value: FloatArray, target: float, start: float, band: float,
-                 tail_s: float, travel_mm: FloatArray, tilt_deg: FloatArray) -> MoveFigures:
+                 tail_s: float, travel_mm: FloatArray, tilt_deg: FloatArray,
+                 submerged: FloatArray | None = None) -> MoveFigures:
     """The figures of one move.
 
     Args:
@@ -55,6 +61,7 @@ def move_figures(t: FloatArray, value: FloatArray, target: float, start: float, 
         tail_s: the hold's window at the move's end (s).
         travel_mm: the pistons' total travel so far at each tick (mm).
         tilt_deg: max(|roll|, |pitch|) at each tick (deg).
+        submerged: 1 at each tick the vehicle is fully under the water, else 0 (None: unknown).
     """
     error = value - target
     outside = np.nonzero(np.abs(error) > band)[0]
@@ -71,7 +78,12 @@ def move_figures(t: FloatArray, value: FloatArray, target: float, start: float, 
     minutes = (tail_t[-1] - tail_t[0]) / 60.0
     tail_travel = travel_mm[tail]
     steps = np.diff(tail_travel)
-    moving = tilt_deg[t <= t[0] + settling_s]
+    until = t <= t[0] + settling_s
+    moving = tilt_deg[until]
+    submerged_tilt = math.nan
+    if submerged is not None and np.any(submerged > 0.5):
+        under = until & (np.arange(len(t)) >= int(np.argmax(submerged > 0.5)))
+        submerged_tilt = float(np.max(tilt_deg[under])) if np.any(under) else math.nan
     return MoveFigures(
         settling_s=settling_s,
         overshoot=float(max(0.0, np.max(direction * error))),
@@ -81,4 +93,5 @@ def move_figures(t: FloatArray, value: FloatArray, target: float, start: float, 
                            else 0.0),
         moving_fraction=float(np.mean(steps > MOVING_MM)) if len(steps) else 0.0,
         max_tilt_deg=float(np.max(moving)) if len(moving) else 0.0,
+        submerged_tilt_deg=submerged_tilt,
     )

@@ -213,6 +213,7 @@ class Plant:
             1.0 + pert.drag_pct / 100.0,
         )
         floor = None if config.floor_depth_m is None else FloorContact(config.floor_depth_m)
+        self._contact_m = _contact_points(self.model)
         self._body = RigidBody(
             rigid_mass=self.rigid_mass,
             added_mass=self.coefficients.added_mass,
@@ -221,7 +222,7 @@ class Plant:
             plate=self.coefficients.plate,
             restoring=self.restoring,
             current_ned_m_s=config.current_ned_m_s,
-            contact_points_m=_contact_points(self.model),
+            contact_points_m=self._contact_m,
             floor=floor,
         )
         self._piston_load = tuple(
@@ -357,6 +358,15 @@ class Plant:
             if z > 0.0:
                 loads[index] = factor * z
         return (loads[0], loads[1], loads[2], loads[3])
+
+    def fully_submerged(self, state: PlantState) -> bool:
+        """Whether the whole vehicle is under the water: the highest of its parts' corners and
+        of its pistons at full stroke (the points the dynamics test against the surface) below
+        it. Until then part of it is out, and its attitude is the floating one."""
+        _, _, depth, roll, pitch, _ = state.eta
+        cp = math.cos(pitch)
+        down = np.array([-math.sin(pitch), cp * math.sin(roll), cp * math.cos(roll)])
+        return depth + float(np.min(self._contact_m @ down)) > 0.0
 
     def floating_depth_m(self, pistons_mm: Sequence[float]) -> float:
         """Depth of the body origin (m) where the vehicle floats at rest with these strokes

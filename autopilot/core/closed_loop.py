@@ -27,6 +27,7 @@ from autopilot.core.control import (
     ControllerState,
     ControlOutput,
     FloatArray,
+    blocked_axes,
     controller_bumpless,
     controller_step,
 )
@@ -45,6 +46,7 @@ from autopilot.core.heave import (
 from autopilot.core.hover import HoverLatch
 from autopilot.core.modes import TRAITS
 from autopilot.core.params import ControllerType
+from autopilot.core.rate_allocation import piston_speed, shared_command
 from autopilot.core.setpoints import SetPoints, Targets, measured_rates, measurement
 from autopilot.core.settings import Settings
 from autopilot.core.state import Mode
@@ -145,7 +147,30 @@ class ClosedLoop:
         )
         if self.heave_terms is not None:
             output = dataclasses.replace(output, heave=self.heave_terms)
+        if kind is ControllerType.CASCADE:
+            output = self._share_speed(settings, estimate, dt_s, actuation, output)
         return output
+
+    def _share_speed(self, settings: Settings, estimate: Estimate, dt_s: float,
+                     actuation: Actuation, output: ControlOutput) -> ControlOutput:
+        """CTRL_TYPE 2: the command moved at the pistons' speed, shared between depth and
+        attitude (`autopilot.core.rate_allocation`); the PIDs' anti-windup from what it
+        delivers."""
+        previous = actuation.sent_mm
+        if previous is None:
+            return output
+        rho = settings.water_density_kg_m3
+        allocation = actuation.allocation(rho)
+        command = shared_command(
+            previous, actuation.known_mm(estimate, rho), output.stroke_mm, allocation.mixer[:, 0],
+            piston_speed(self._vehicle, rho, estimate.depth_m), settings.heave.attitude_share,
+            dt_s, actuation.lower_mm, actuation.upper_mm)
+        achieved = allocation.wrench(command)
+        blocked = blocked_axes(output.wrench_wanted.tolist(), achieved.tolist(),
+                               allocation.authority_list)
+        self._state = dataclasses.replace(self._state, blocked=blocked)
+        return dataclasses.replace(output, stroke_mm=command, wrench_achieved=achieved,
+                                   blocked=blocked)
 
     def _heave_column(self, settings: Settings, estimate: Estimate, dt_s: float,
                       goal: DepthGoal, actuation: Actuation) -> float:

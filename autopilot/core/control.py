@@ -400,7 +400,7 @@ def controller_step(
                                                    v, strict=True)]
     stroke = np.array(allocation.allocate(wanted, weights))
     achieved = allocation.wrench(stroke)
-    blocked = _blocked(wanted, achieved.tolist(), allocation.authority_list)
+    blocked = blocked_axes(wanted, achieved.tolist(), allocation.authority_list)
     output = ControlOutput(
         stroke, (steps[0][0], steps[1][0], steps[2][0]), np.array(wanted), achieved, blocked
     )
@@ -450,7 +450,7 @@ def controller_bumpless(
     return ControllerState((pids[0], pids[1], pids[2]))
 
 
-def _blocked(
+def blocked_axes(
     wanted: list[float], achieved: list[float], authority: list[float]
 ) -> tuple[int, int, int]:
     """+1/-1 per axis where the achieved wrench falls short of the wanted one by more than

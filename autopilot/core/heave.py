@@ -175,6 +175,15 @@ seemed to start was none (a noisy reading, or neutral further in than the sinkin
 controller goes back to getting heavier, from where it floats now. A real one takes well under
 a second (about 20 mm/s at 1 cm)."""
 
+SURFACE_LEAD_MM = 5.0
+"""Getting heavier at the surface, the depth column asked for is this far (mm) beyond where the
+strokes are rather than at the stroke's end: the pistons run at full speed all the same (the
+command moves at their speed, `autopilot.core.rate_allocation`), and the allocation keeps the
+differential roll and pitch ask for, which strokes clamped at their end would lose. The
+floating attitude is the plant's trim moment against its righting moment much as it is
+submerged (the default vehicle floats with a few mm of foam out), and the pistons' differential
+moves it as it does submerged: 1.1 degree per mm of the pitch column."""
+
 CAPTURE = (0.003, 0.003, 0.005)
 """Within this of the goal in depth (m), speed (m/s) and acceleration (m/s^2) the reference
 lands on it: a jump of at most 3 mm, which the feedback turns into 0.2 mm of stroke, ends the
@@ -353,11 +362,14 @@ class HeaveSettings:
         margin: share of the piston speed the reference may use (HV_MARGIN).
         observer_rad_s: observer bandwidth (HV_OBS_BW).
         feedback_rad_s: feedback bandwidth (HV_BW).
+        attitude_share: the least share of the piston speed roll and pitch get while the depth
+            wants all of it (HV_ATT_SHARE, `autopilot.core.rate_allocation`).
     """
 
     margin: float
     observer_rad_s: float
     feedback_rad_s: float
+    attitude_share: float = 0.05
 
 
 @dataclass(frozen=True, slots=True)
@@ -490,7 +502,8 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
         waiting = HeaveState(Reference(depth_m, 0.0, 0.0),
                              ObserverState(depth_m, 0.0, observer.offset_n), True, descent,
                              float_m)
-        column = limit_mm if descent is None else descent.column_mm
+        heavier = min(force_n / model.authority_n_mm + SURFACE_LEAD_MM, limit_mm)
+        column = heavier if descent is None else descent.column_mm
         return HeaveTerms(0.0, 0.0, observer.offset_n, column), waiting
     reference = state.reference
     if state.at_surface and submerged:

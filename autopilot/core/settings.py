@@ -131,7 +131,8 @@ class Settings:
             hover=HoverBands(value("HOVER_BAND"), value("HOVER_ATT_BAND"), value("HOVER_TIME")),
             quiet_hold=QuietHoldSettings(value("HOLD_DBAND"), value("HOLD_HYST"),
                                          value("HOLD_INTERVAL"), value("HOLD_STEP_MAX")),
-            heave=HeaveSettings(value("HV_MARGIN"), value("HV_OBS_BW"), value("HV_BW")),
+            heave=HeaveSettings(value("HV_MARGIN"), value("HV_OBS_BW"), value("HV_BW"),
+                                value("HV_ATT_SHARE")),
             limits=Limits(
                 max_depth_m=value("MAX_DEPTH"),
                 angle_max_deg=value("ANGLE_MAX"),

@@ -171,9 +171,10 @@ def run_one(job: Job) -> Row:
         row["perturbation"] = values
         row["replay"] = replay_command(scenario, plant_seed, values)
         total = 0 if scenario.mission_items is None else len(scenario.mission_items)
-        recorder = TraceRecorder(total)
         with tempfile.TemporaryDirectory(prefix="reefglider-campaign-") as empty:
             config = _config(scenario, plant_seed, values, Path(empty))
+            plant = Plant(load_vehicle(scenario.vehicle_file), config.plant_config())
+            recorder = TraceRecorder(total, plant)
             result = InProcessRun(config, lambda line: None, tick_log=False, observer=recorder,
                                   wall_limit_s=scenario.timeout_s).run()
         trace = recorder.trace()
@@ -182,8 +183,7 @@ def run_one(job: Job) -> Row:
         if move is not None:
             problem = bound_move(trace, move)
             row["bound_move"] = dataclasses.asdict(problem)
-            bound_s = _bound_s(job, values, Plant(load_vehicle(scenario.vehicle_file),
-                                                  config.plant_config()), problem)
+            bound_s = _bound_s(job, values, plant, problem)
         metrics = compute_metrics(trace, scenario.bands, bound_s)
         metrics["mission_items_reached"] = result.items_reached if total else None
         row["status"] = "ok"

@@ -32,7 +32,10 @@ for it) to its end, with `Bands.depth_m` as the settling band and `Bands.hold_ta
 hold's window:
 
 - move_settling_s (None when it never settled), move_overshoot_m, move_max_tilt_deg (largest
-  |roll| or |pitch| from the move's start until settled);
+  |roll| or |pitch| from the move's start until settled), move_submerged_tilt_deg (the same from
+  the first tick the vehicle was fully under the water, `Plant.fully_submerged`: without the
+  attitude it floats at before it leaves the surface; None when it was not submerged before it
+  settled, or the recorder had no plant to ask);
 - move_bound_s, move_settling_ratio: the minimum time of the same rest-to-rest move on the
   run's own plant (sitl.bound, `move_bound_s`: from rest at the previous target, or floating at
   the pistons' stroke when the move starts from the surface), and the settling time over it;
@@ -61,10 +64,10 @@ Metric = float | int | bool | None | list[str]
 
 _COLUMNS = ("t_s", "depth_m", "roll_rad", "pitch_rad", "target_depth_m", "target_roll_rad",
             "target_pitch_rad", "mode", "mission_seq", "failsafe_bits", "travel_mm", "moving_s",
-            "energy_j", "armed", "stroke_mm")
+            "energy_j", "armed", "stroke_mm", "submerged")
 TABLE_METRICS = ("move_settling_s", "move_bound_s", "move_settling_ratio", "move_overshoot_m",
-                 "move_max_tilt_deg", "hold_rms_m", "hold_moving_fraction",
-                 "hold_travel_mm_per_min")
+                 "move_max_tilt_deg", "move_submerged_tilt_deg", "hold_rms_m",
+                 "hold_moving_fraction", "hold_travel_mm_per_min")
 """The controller table's figures, in its order (docs/control.md)."""
 
 
@@ -101,6 +104,8 @@ class Trace:
         mission_total: the mission's items (0 without one).
         armed: 1 while the vehicle is armed (None: armed throughout).
         stroke_mm: the four pistons' mean rod extension (None: not recorded).
+        submerged: 1 where the vehicle was fully under the water, 0 where not, NaN: unknown (None:
+            not recorded).
         boot_depth_m: the plant's true depth at tick 0, the zero of depth_m (m).
     """
 
@@ -120,25 +125,29 @@ class Trace:
     mission_total: int = 0
     armed: FloatArray | None = None
     stroke_mm: FloatArray | None = None
+    submerged: FloatArray | None = None
     boot_depth_m: float = 0.0
 
     @classmethod
     def from_ticks(cls, records: Sequence[TickRecord], states: Sequence[PlantState],
-                   mission_total: int = 0) -> Trace:
-        """A trace from each tick's record and the plant's state at that tick."""
-        recorder = TraceRecorder(mission_total)
+                   mission_total: int = 0, plant: Plant | None = None) -> Trace:
+        """A trace from each tick's record and the plant's state at that tick (and, given the
+        plant, whether it was submerged)."""
+        recorder = TraceRecorder(mission_total, plant)
         for record, state in zip(records, states, strict=True):
             recorder(record, state)
         return recorder.trace()
 
 
 class TraceRecorder:
-    """Collects a `Trace`, one call per tick (an `InProcessRun` observer)."""
+    """Collects a `Trace`, one call per tick (an `InProcessRun` observer); given the run's
+    plant, also whether the vehicle was fully submerged."""
 
-    def __init__(self, mission_total: int = 0) -> None:
+    def __init__(self, mission_total: int = 0, plant: Plant | None = None) -> None:
         self._rows: list[tuple[float, ...]] = []
         self._boot_depth_m: float | None = None
         self._mission_total = mission_total
+        self._plant = plant
 
     def __call__(self, record: TickRecord, state: PlantState) -> None:
         if self._boot_depth_m is None:
@@ -155,6 +164,7 @@ class TraceRecorder:
             1.0 if record.armed else 0.0,
             0.25 * (pistons[0].position_mm + pistons[1].position_mm + pistons[2].position_mm
                     + pistons[3].position_mm),
+            math.nan if self._plant is None else float(self._plant.fully_submerged(state)),
         ))
 
     def trace(self) -> Trace:
@@ -366,8 +376,9 @@ def _table(trace: Trace, bands: Bands, bound_s: float | None) -> dict[str, Metri
     span = slice(move.start, move.end)
     depth = trace.depth_m[span]
     tilt = np.degrees(np.maximum(np.abs(trace.roll_rad[span]), np.abs(trace.pitch_rad[span])))
+    submerged = None if trace.submerged is None else trace.submerged[span]
     figures = move_figures(trace.t_s[span], depth, move.target_m, float(depth[0]), bands.depth_m,
-                           bands.hold_tail_s, trace.travel_mm[span], tilt)
+                           bands.hold_tail_s, trace.travel_mm[span], tilt, submerged)
     settled = math.isfinite(figures.settling_s)
     return {
         "move_settling_s": figures.settling_s if settled else None,
@@ -376,6 +387,7 @@ def _table(trace: Trace, bands: Bands, bound_s: float | None) -> dict[str, Metri
                                 if settled and bound_s is not None else None),
         "move_overshoot_m": figures.overshoot,
         "move_max_tilt_deg": figures.max_tilt_deg,
+        "move_submerged_tilt_deg": figures.submerged_tilt_deg,
         "hold_rms_m": figures.rms_error,
         "hold_moving_fraction": figures.moving_fraction,
         "hold_travel_mm_per_min": figures.travel_mm_per_min,

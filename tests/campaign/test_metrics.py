@@ -135,19 +135,52 @@ def test_a_move_that_never_settles_and_a_run_without_a_step() -> None:
 
 def test_the_figures_match_the_closed_loop_harness_definition() -> None:
     # sitl.moves is what tests/closed_loop/harness.settling computes: one definition.
-    rows = np.zeros((1500, 5))
+    rows = np.zeros((1500, 6))
     rows[:, 0] = 5.0 + np.arange(1500) * 0.02
     rows[:, 1] = 0.5 * (1.0 - np.exp(-(rows[:, 0] - 5.0) / 4.0))
     rows[:, 2] = np.where(rows[:, 0] < 8.0, 0.3, -0.1)
     rows[:, 4] = np.cumsum(np.where(np.arange(1500) % 4 == 0, 0.5, 0.0))
+    rows[:, 5] = rows[:, 0] >= 7.0
     figures = settling(rows, 1, 0.5, 0.0, 0.03, tail_s=10.0)
     direct = move_figures(rows[:, 0], rows[:, 1], 0.5, 0.0, 0.03, 10.0, rows[:, 4],
-                          np.max(np.abs(rows[:, 2:4]), axis=1))
+                          np.max(np.abs(rows[:, 2:4]), axis=1), rows[:, 5])
     assert figures == direct
+    assert figures.submerged_tilt_deg == 0.3  # 7 s to 8 s
     assert figures.settling_s == pytest.approx(-4.0 * math.log(0.06), abs=0.02)
     assert figures.max_tilt_deg == 0.3 and figures.overshoot == 0.0
     assert figures.moving_fraction == pytest.approx(0.25, abs=0.01)
     assert figures.travel_mm_per_min == pytest.approx(0.5 / 4 / 0.02 * 60.0, rel=0.01)
+
+
+def test_the_submerged_tilt_leaves_out_the_floating_attitude() -> None:
+    # From floating at 4 degrees of pitch: fully under the water from 3 s; 0.4 degree of pitch
+    # at 5 s while it descends; level from 6 s; settled at 12 s, 2 degrees at 15 s after it.
+    t = np.arange(1001) * 0.02  # 20 s
+    depth = np.clip(0.5 * (t - 2.0) / 9.0, 0.0, 0.5)
+    pitch = np.radians(np.select([t < 3.0, (t > 4.9) & (t < 5.1), t > 15.0],
+                                 [4.0 - t, 0.4, 2.0], 0.0))
+    submerged = (t >= 3.0).astype(float)
+    trace = _trace(depth, np.full(1001, 0.5), pitch_rad=pitch, submerged=submerged)
+    metrics = compute_metrics(trace, Bands(depth_m=0.03, hold_tail_s=5.0))
+    assert metrics["move_max_tilt_deg"] == pytest.approx(4.0)
+    assert metrics["move_submerged_tilt_deg"] == pytest.approx(0.4)
+    # Not known (no plant asked), or never under the water before it settled: no figure.
+    unknown = compute_metrics(_trace(depth, np.full(1001, 0.5), pitch_rad=pitch),
+                              Bands(depth_m=0.03, hold_tail_s=5.0))
+    assert unknown["move_submerged_tilt_deg"] is None
+    floating = compute_metrics(_trace(depth, np.full(1001, 0.5), pitch_rad=pitch,
+                                      submerged=np.zeros(1001)),
+                               Bands(depth_m=0.03, hold_tail_s=5.0))
+    assert floating["move_submerged_tilt_deg"] is None
+
+
+def test_the_plant_says_when_the_vehicle_is_fully_under_the_water() -> None:
+    plant = Plant(load_vehicle(), PlantConfig(perturbation=PERTURBED, floor_depth_m=None))
+    floating = plant.initial_state(None, (100.0,) * 4)
+    assert not plant.fully_submerged(floating)  # the foam's top is out
+    assert plant.fully_submerged(plant.initial_state(floating.depth_m + 0.05, (100.0,) * 4))
+    tilted = plant.initial_state(floating.depth_m + 0.005, (100.0,) * 4, (0.0, 10.0, 0.0))
+    assert not plant.fully_submerged(tilted)  # a corner comes out
 
 
 def test_the_bound_of_the_papers_step_on_the_perturbed_plant_is_the_tables() -> None:

@@ -33,6 +33,9 @@ PAPER_STEP_BOUND_S = 9.98
 """The minimum time of the paper's step (0.17 m -> 0.58 m, rest to rest, either way within
 0.03 s) on PERTURBED: `reefglider-bound --from 0.17 --to 0.58 --mass-pct 5 --drag-pct -5
 --added-mass-pct 5`; tests/sim/test_bound.py checks it."""
+SURFACE_MOVE_BOUND_S = 14.54
+"""The minimum time from floating with every piston out to rest at 0.5 m on PERTURBED:
+`reefglider-bound --from 0 --to 0.5 --mass-pct 5 --drag-pct -5 --added-mass-pct 5`."""
 
 
 class Loop:
@@ -73,7 +76,8 @@ class Loop:
             travel = sum(p.travel_mm for p in state.pistons)
             self.records.append(result.record)
             self.truth.append((state.t_s, state.depth_m - self.boot_depth_m,
-                               math.degrees(state.eta[3]), math.degrees(state.eta[4]), travel))
+                               math.degrees(state.eta[3]), math.degrees(state.eta[4]), travel,
+                               float(self.mcu.plant.fully_submerged(state))))
 
     def arm(self, mode: Mode) -> None:
         """Arm and enter `mode`; both must be accepted."""
@@ -83,7 +87,8 @@ class Loop:
         assert decision.accepted, decision.reason
 
     def truth_array(self) -> NDArray[np.float64]:
-        """Columns: t_s, depth below boot (m), roll (deg), pitch (deg), total travel (mm)."""
+        """Columns: t_s, depth below boot (m), roll (deg), pitch (deg), total travel (mm), 1 when
+        fully submerged (else 0)."""
         return np.array(self.truth)
 
     def segment(self, t0_s: float, t1_s: float) -> NDArray[np.float64]:
@@ -108,4 +113,5 @@ def settling(
         tail_s: length of the steady-state window at the segment's end, s.
     """
     return move_figures(rows[:, 0], rows[:, column], target, start, band, tail_s,
-                        travel_mm=rows[:, 4], tilt_deg=np.max(np.abs(rows[:, 2:4]), axis=1))
+                        travel_mm=rows[:, 4], tilt_deg=np.max(np.abs(rows[:, 2:4]), axis=1),
+                        submerged=rows[:, 5])

@@ -12,7 +12,8 @@ top is compared with the planned depth, with the leg's glide angle and horizonta
 ends with the wall time and the load average.
 
 Figures per move: settling within 3 cm (s), overshoot (cm), depth RMS over the last 30 s of the
-segment (mm), largest |roll| or |pitch| from the move's start until settled (deg), piston travel
+segment (mm), largest |roll| or |pitch| from the move's start until settled (deg; from the
+surface also from the first tick the vehicle is fully under the water), piston travel
 of the four over the last 30 s (mm/min) and the share of those ticks with a piston moving
 (sitl.moves defines them; a campaign's table metrics are the same figures over many plants,
 docs/campaigns.md).
@@ -64,6 +65,7 @@ class Move:
     overshoot_m: float
     rms_m: float
     tilt_deg: float
+    submerged_tilt_deg: float
     travel_mm_min: float
     moving_pct: float
 
@@ -112,7 +114,8 @@ def alt_hold_moves(params: dict[str, float]) -> list[Move]:
         figures = settling(rows, 1, target, start, 0.03, tail_s=TAIL_S)
         moves.append(Move(
             start, target, figures.settling_s, figures.overshoot, figures.rms_error,
-            figures.max_tilt_deg, figures.travel_mm_per_min, 100.0 * figures.moving_fraction,
+            figures.max_tilt_deg, figures.submerged_tilt_deg, figures.travel_mm_per_min,
+            100.0 * figures.moving_fraction,
         ))
     return moves
 
@@ -177,6 +180,9 @@ def main() -> None:
               + " | ".join(f"{100 * m.overshoot_m:.1f} cm" for m in cells) + " |")
         print(f"| {label} -> {target} m: largest roll/pitch while moving | "
               + " | ".join(f"{m.tilt_deg:.2f} deg" for m in cells) + " |")
+        if start == 0.0:  # from floating: the same once the vehicle is under the water
+            print(f"| {label} -> {target} m: largest roll/pitch while moving, submerged | "
+                  + " | ".join(f"{m.submerged_tilt_deg:.2f} deg" for m in cells) + " |")
         print(f"| at {target} m: depth RMS, last 30 s | "
               + " | ".join(f"{1000 * m.rms_m:.1f} mm" for m in cells) + " |")
         print(f"| at {target} m: pistons moving / travel, last 30 s | "

@@ -4,7 +4,8 @@ The paper's step, 0.17 m -> 0.58 m and back, after a dive from the surface: sett
 in at most 1.2 x the minimum time the pistons allow for the same move on the same plant
 (PAPER_STEP_BOUND_S, checked against sitl.bound in tests/sim/test_bound.py), overshoot at most
 2 cm, roll and pitch within +-0.5 degree while the depth changes, and depth RMS at most 5 mm over
-the last 10 s of each hold. docs/control.md has the same figures beside both baselines.
+the last 10 s of each hold; from the surface, the same settling and roll and pitch once the
+vehicle is under the water. docs/control.md has the same figures beside both baselines.
 
 The RMS target is the tight hold's, a setting: HOVER_BAND 0, CTRL_TYPE 2 in control all the time.
 At the default the quiet hold takes over at a steady hold (tests/closed_loop/test_quiet_hold.py:
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from autopilot.core.state import Mode
-from tests.closed_loop.harness import PAPER_STEP_BOUND_S, Loop, settling
+from tests.closed_loop.harness import PAPER_STEP_BOUND_S, SURFACE_MOVE_BOUND_S, Loop, settling
 
 BOOT_S = 5.0
 DIVE_S = 30.0
@@ -43,3 +44,20 @@ def test_paper_step_near_the_physical_limit() -> None:
         moving = rows[rows[:, 0] <= t0 + figures.settling_s]
         assert np.max(np.abs(moving[:, 2:4])) <= 0.5, "roll or pitch while the depth changes"
         t0 += STEP_S
+
+
+def test_from_the_surface_level_once_under_the_water_and_near_the_limit() -> None:
+    # The PERTURBED plant floats 0.9 degree nose-up, its trim moment against the foam's sliver
+    # out of the water. The depth used to take all the pistons' speed leaving the surface, the
+    # pitch PID wound up meanwhile, and its differential came all at once as the descent braked:
+    # 2.55 degrees. Now the command shares the speed (autopilot.core.rate_allocation) and the
+    # differential is there from the surface on.
+    loop = Loop()
+    loop.run(BOOT_S)
+    loop.arm(Mode.ALT_HOLD)
+    assert loop.autopilot.set_guided_target(depth_m=0.5).accepted
+    loop.run(22.0)
+    figures = settling(loop.segment(BOOT_S, BOOT_S + 22.0), 1, 0.5, 0.0, 0.03, tail_s=2.0)
+    assert figures.settling_s <= 1.2 * SURFACE_MOVE_BOUND_S, figures
+    assert figures.submerged_tilt_deg <= 0.5, figures
+    assert figures.max_tilt_deg < 1.0, "the floating attitude, 0.92 degree, and no more"

@@ -11,6 +11,7 @@ from autopilot.core.heave import (
     CAPTURE,
     DESCENT_TIMEOUT_S,
     SINKING_BELOW_M,
+    SURFACE_LEAD_MM,
     DepthGoal,
     HeaveModel,
     HeaveSettings,
@@ -29,6 +30,9 @@ from autopilot.core.heave import (
 MODEL = HeaveModel(mass_kg=32.4, linear_n_s_m=1.62, quadratic_kg_m=88.0, authority_n_mm=0.1,
                    rate_mm_s=4.8)
 DT = 0.02
+HEAVIER_MM = -5.0 / MODEL.authority_n_mm + SURFACE_LEAD_MM
+"""The column while getting heavier at the surface at a model force of -5 N: SURFACE_LEAD_MM
+beyond the present strokes."""
 
 
 def _fly(goal_m: float, seconds: float, start: Reference, margin: float = 0.8,
@@ -143,7 +147,8 @@ def test_from_the_surface_heavy_until_it_sinks_then_back_to_neutral() -> None:
     state = heave_start(MODEL, 0.0, 0.0, -5.0)
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.0, -5.0, 45.0, 100.0, DT,
                               submerged=False)
-    assert terms.column_mm == 100.0 and state.at_surface and state.descent is None
+    assert terms.column_mm == pytest.approx(HEAVIER_MM)
+    assert state.at_surface and state.descent is None
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), SINKING_BELOW_M + 0.001, 0.5,
                               45.0, 100.0, DT, submerged=False)
     assert state.descent is not None
@@ -151,6 +156,13 @@ def test_from_the_surface_heavy_until_it_sinks_then_back_to_neutral() -> None:
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.03, 0.0, 45.0, 100.0, DT)
     assert not state.at_surface and state.reference.depth_m > 0.03
     assert state.observer.offset_n > 0.0  # lighter than the model: neutral at a smaller column
+
+
+def test_getting_heavier_at_the_surface_stops_at_the_stroke_end() -> None:
+    state = heave_start(MODEL, 0.0, 0.0, 9.8)
+    terms, _ = heave_step(MODEL, HeaveSettings(0.8, 1.0, 0.5), state, DepthGoal(0.5), 0.0, 9.8,
+                          45.0, 100.0, DT, submerged=False)
+    assert terms.column_mm == 100.0
 
 
 def test_from_the_surface_a_zero_a_centimetre_off_and_a_false_start_do_not_stall_it() -> None:
@@ -161,7 +173,7 @@ def test_from_the_surface_a_zero_a_centimetre_off_and_a_false_start_do_not_stall
     for reading in 0.008 + noise:
         terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), float(reading), -5.0,
                                   45.0, 100.0, DT, submerged=False)
-        assert terms.column_mm == 100.0, "noise is no descent"
+        assert terms.column_mm == pytest.approx(HEAVIER_MM), "noise is no descent"
     # A reading SINKING_BELOW_M deeper than it floats starts a descent that does not come:
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.008 + 0.011, -5.0, 45.0,
                               100.0, DT, submerged=False)
@@ -169,7 +181,7 @@ def test_from_the_surface_a_zero_a_centimetre_off_and_a_false_start_do_not_stall
     for _ in range(round(DESCENT_TIMEOUT_S / DT) + 1):
         terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.008, -5.0, 45.0,
                                   100.0, DT, submerged=False)
-    assert state.descent is None and terms.column_mm == 100.0, "heavier again"
+    assert state.descent is None and terms.column_mm == pytest.approx(HEAVIER_MM), "heavier again"
     # Sinking past SURFACED_ABOVE_M before the descent was seen starts at the measured speed:
     terms, state = heave_step(MODEL, settings, state, DepthGoal(0.5), 0.021, 0.5, 45.0, 100.0,
                               DT, rate_m_s=0.03)
