@@ -87,11 +87,11 @@ GATE_LIMIT_S = 1.0
 """Lockstep: longest wall-clock hold of a frame for a ground-station request in flight (s);
 below SITL_MCU_TIMEOUT_S, so that the daemon's wall-clock link watchdog stays quiet."""
 STARTUP_TIMEOUT_S = 30.0
+"""Wall-clock time the started daemon has to open the pty, send a heartbeat, answer (s)."""
 SITL_MCU_TIMEOUT_S = 2.0
 """The daemon's wall-clock MCU-link timeout under SITL (the vehicle's default is 0.3 s): on a
 loaded machine the simulator process can be descheduled for a few hundred ms, and that is not a
 lost link. The MCU emulator's own 500 ms watchdog still runs on vehicle time."""
-"""Wall-clock time the started daemon has to open the pty, send a heartbeat, answer (s)."""
 FIRST_FRAME_REPEAT_S = 0.5
 """Wall-clock period at which tick 0's frame is repeated until the first command (s)."""
 STOP_TIMEOUT_S = 10.0
@@ -520,17 +520,20 @@ class Runner:
             if self._ended(sim):
                 return
             clock.ticked()
+            # A dead daemon answers nothing: the plant and the MCU run on without holding a
+            # frame for an answer (each would wait out GATE_LIMIT_S of wall-clock time).
+            holds = lockstep and self._daemon_death is None
             # The fixes measured at this tick go out now, the frame answered, and in lockstep
             # the next frame waits for the daemon's answer to the companion's TIMESYNC after
             # them: they join the same tick in every run (and in process).
-            if self._send_fixes(sim) and lockstep and self._companion is not None \
+            if self._send_fixes(sim) and holds and self._companion is not None \
                     and not await self._companion.synchronise(GATE_LIMIT_S):
                 self._gate_expiries += 1
-            if gcs is not None and lockstep:
+            if gcs is not None and holds:
                 await self._hold_for_ground_station()
             if gcs is not None and (sim.tick + 1) % GCS_HEARTBEAT_EVERY_TICKS == 0:
                 gcs.send_heartbeat()
-                if lockstep and not await gcs.synchronise(GATE_LIMIT_S):
+                if holds and not await gcs.synchronise(GATE_LIMIT_S):
                     self._gate_expiries += 1
             if self._ended(sim):  # a request was refused meanwhile
                 return
