@@ -53,6 +53,9 @@ from autopilot.core.state import Mode
 from autopilot.model.vehicle import VehicleModel
 
 MAX_CONTROL_DT_S = 0.5  # a longer gap between frames restarts the controller
+TRAVEL_MARGIN_MM = 1.0
+"""Under the water CTRL_TYPE 2's roll and pitch integrators hold while the pistons are further
+than this (mm of the axis' column) from delivering the moment wanted."""
 
 
 class ClosedLoop:
@@ -148,14 +151,17 @@ class ClosedLoop:
         if self.heave_terms is not None:
             output = dataclasses.replace(output, heave=self.heave_terms)
         if kind is ControllerType.CASCADE:
-            output = self._share_speed(settings, estimate, dt_s, actuation, output)
+            if _submerged(estimate):
+                self._hold_integrators_while_travelling(settings, estimate, actuation, output)
+            else:
+                output = self._share_speed(settings, estimate, dt_s, actuation, output)
         return output
 
     def _share_speed(self, settings: Settings, estimate: Estimate, dt_s: float,
                      actuation: Actuation, output: ControlOutput) -> ControlOutput:
-        """CTRL_TYPE 2: the command moved at the pistons' speed, shared between depth and
-        attitude (`autopilot.core.rate_allocation`); the PIDs' anti-windup from what it
-        delivers."""
+        """CTRL_TYPE 2 at the surface: the command moved at the pistons' speed, shared between
+        depth and attitude (`autopilot.core.rate_allocation`); the PIDs' anti-windup from what
+        it delivers."""
         previous = actuation.sent_mm
         if previous is None:
             return output
@@ -171,6 +177,22 @@ class ClosedLoop:
         self._state = dataclasses.replace(self._state, blocked=blocked)
         return dataclasses.replace(output, stroke_mm=command, wrench_achieved=achieved,
                                    blocked=blocked)
+
+    def _hold_integrators_while_travelling(self, settings: Settings, estimate: Estimate,
+                                           actuation: Actuation, output: ControlOutput) -> None:
+        """CTRL_TYPE 2 under the water: roll and pitch do not integrate towards a moment the
+        pistons have not delivered yet (anti-windup on the pistons' speed). The RC boards run
+        each piston at full speed to its target, so while the depth drives all four the
+        differential arrives late, and an integrator that grew meanwhile would deliver it twice."""
+        rho = settings.water_density_kg_m3
+        allocation = actuation.allocation(rho)
+        delivered = allocation.wrench(actuation.known_mm(estimate, rho))
+        lagging = blocked_axes(output.wrench_wanted.tolist(), delivered.tolist(),
+                               allocation.authority_list, TRAVEL_MARGIN_MM)
+        roll, pitch = (b or lag for b, lag in zip(self._state.blocked[1:], lagging[1:],
+                                                  strict=True))
+        self._state = dataclasses.replace(self._state,
+                                          blocked=(self._state.blocked[0], roll, pitch))
 
     def _heave_column(self, settings: Settings, estimate: Estimate, dt_s: float,
                       goal: DepthGoal, actuation: Actuation) -> float:

@@ -451,13 +451,13 @@ def controller_bumpless(
 
 
 def blocked_axes(
-    wanted: list[float], achieved: list[float], authority: list[float]
+    wanted: list[float], achieved: list[float], authority: list[float], margin_mm: float = 0.1
 ) -> tuple[int, int, int]:
     """+1/-1 per axis where the achieved wrench falls short of the wanted one by more than
-    the wrench of 0.1 mm of that axis' mixer column."""
+    the wrench of `margin_mm` of that axis' mixer column."""
     flags = [0, 0, 0]
     for axis, (w, a, auth) in enumerate(zip(wanted, achieved, authority, strict=True)):
         shortfall = w - a
-        if abs(shortfall) > 0.1 * auth:
+        if abs(shortfall) > margin_mm * auth:
             flags[axis] = 1 if shortfall > 0.0 else -1 if shortfall < 0.0 else 0
     return (flags[0], flags[1], flags[2])

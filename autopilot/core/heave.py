@@ -161,8 +161,9 @@ SINKING_BELOW_M = 0.01
 """Deeper than this (m) below where it floats the floating vehicle has started to sink: the
 strokes are past neutral (the default vehicle floats with only its foam's top out, so its
 floating depth hardly changes until then; 1 cm is five times the filtered depth's noise).
-Measured from where it floats (`FLOAT_TIME_S`), not from the depth zero: the zero is one
-sample of the Bar30 at boot, off by up to a centimetre."""
+Measured from where it floats (`FLOAT_TIME_S`), not from the depth zero: the zero is fitted to
+the Bar30's first half second at boot (a few mm off), and where the vehicle floats changes as
+the strokes go in."""
 
 FLOAT_TIME_S = 5.0
 """Time constant (s) of the filtered depth the floating vehicle sits at while it waits to sink,
@@ -464,7 +465,7 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
     corrects the neutral from there. Going back to neutral keeps a goal close under the surface
     from being overshot. A descent that gets no deeper than that within DESCENT_TIMEOUT_S was
     none: the controller gets heavier again. A vehicle that sinks past SURFACED_ABOVE_M before
-    it sank SINKING_BELOW_M below where it floated (a depth zero a centimetre off) starts from
+    it sank SINKING_BELOW_M below where it floated (a depth zero some mm off) starts from
     the neutral its sinking shows all the same.
 
     Args:

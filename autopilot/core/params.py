@@ -351,7 +351,7 @@ def default_param_specs() -> tuple[ParamSpec, ...]:
         _real("HV_OBS_BW", 1.0, 0.05, 5.0, "rad/s",
               "CTRL_TYPE 2: bandwidth of the depth, speed and buoyancy observer"),
         _real("HV_ATT_SHARE", 0.05, 0.0, 1.0, "",
-              "CTRL_TYPE 2: least share of the piston speed kept for roll and pitch"),
+              "CTRL_TYPE 2: least piston speed share for roll and pitch at the surface"),
         # The position estimate and the navigation planner (autopilot.core.positioning).
         _real("EST_GLIDE_X", 2.2, 0.0, 20.0, "", "glide coefficient tilting along x (pitch)"),
         _real("EST_GLIDE_Y", 1.6, 0.0, 20.0, "", "glide coefficient tilting along y (roll)"),

@@ -1,4 +1,4 @@
-"""Sharing the pistons' speed between depth and attitude (CTRL_TYPE 2).
+"""Sharing the pistons' speed between depth and attitude (CTRL_TYPE 2, at the surface).
 
 The RC boards run a piston at full speed towards any target more than their deadband away, so a
 command's strokes are only a position: how fast each piston gets there is not in it. When the
@@ -7,7 +7,8 @@ all four run at full speed together, the differential that roll and pitch asked 
 there until the first of them arrives, and then it comes all at once, wound up meanwhile: from
 the surface on the perturbed plant that was a 2.5 degree swing as the descent braked.
 
-While the depth wants more than the pistons' speed, `shared_command` gives every piston a
+At the surface (`autopilot.core.closed_loop` uses it until the vehicle is SURFACED_ABOVE_M
+under), while the depth wants more than the pistons' speed, `shared_command` gives every piston a
 command that moves no faster than the piston can follow, and splits that speed: the attitude's
 part of the move (everything but the depth column) gets what it needs up to all of it, but
 never less than `attitude_share` of it; the depth column gets the rest. The pistons then
@@ -16,6 +17,12 @@ average at the command's speed), so the differential is built while the depth mo
 attitude PIDs' anti-windup sees what was not delivered (`control.blocked_axes` of the shared
 command). Otherwise (a planned depth change keeps within
 HV_MARGIN of the speed, a hold within much less) the allocation's strokes go out as they are.
+
+Under the water the allocation's strokes go out as they are and the roll and pitch integrators
+hold while the pistons have not delivered the moment asked for (`closed_loop`): sharing there
+too left a vehicle that starts under the surface tilted by its trim moment with only
+HV_ATT_SHARE of the speed to level with while the depth ran flat out (over 20 campaign plants
+the largest tilt rose from 4.8 to 5.4 degrees at the median).
 
 A demand is a rate: the attitude's, its remaining move over `RATE_TIME_S` (so sensor noise in
 the PIDs' output, a few hundredths of a mm a tick, takes a few % of the speed, not all of it);

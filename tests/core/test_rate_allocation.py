@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from autopilot.core.rate_allocation import LEAD_MM, PistonSpeed, piston_speed, shared_command
+from autopilot.core.state import Mode
 from autopilot.model.vehicle import load_vehicle
+from tests.core.fakes import Rig
 
 DEPTH = np.array([-1.0, -1.0, -1.0, -1.0])
 PITCH = np.array([1.0, -1.0, -1.0, 1.0])
@@ -85,3 +87,29 @@ def test_the_pistons_speed_falls_with_the_load_only_extending() -> None:
     shallow, deep = piston_speed(vehicle, 997.0, 0.0), piston_speed(vehicle, 997.0, 20.0)
     assert deep.extend_mm_s < shallow.extend_mm_s
     assert deep.retract_mm_s == shallow.retract_mm_s == vehicle.actuator.speed_no_load_mm_s
+
+
+def _pitch_integrator_after(ctrl_type: int, follow: bool) -> tuple[float, float]:
+    """A submerged vehicle held 1.1 degree nose-up for 4 s in ALT_HOLD (HOVER_BAND 0: in
+    control all the time): the pitch integrator before and after, with pistons that follow the
+    command or stay where they were."""
+    rig = Rig()
+    rig.params.set("CTRL_TYPE", ctrl_type)
+    rig.params.set("HOVER_BAND", 0.0)
+    rig.armed_in(Mode.ALT_HOLD, depth_m=1.0)
+    pistons = (50.0, 50.0, 50.0, 50.0)
+    before = rig.run(0.02, pitch_rad=0.02, piston_mm=pistons).record.pitch_i_mm
+    for _ in range(200):
+        result = rig.run(0.02, pitch_rad=0.02, piston_mm=pistons)
+        if follow:
+            pistons = tuple(float(v) for v in result.command.target_mm)  # type: ignore[assignment]
+    return before, result.record.pitch_i_mm
+
+
+def test_under_water_the_attitude_integrators_wait_for_the_pistons() -> None:
+    before, after = _pitch_integrator_after(2, follow=False)
+    assert abs(after - before) < 0.05, "no growth towards a moment not yet delivered"
+    before, after = _pitch_integrator_after(2, follow=True)
+    assert abs(after - before) > 0.5, "pistons that follow: the integrator does its work"
+    before, after = _pitch_integrator_after(1, follow=False)
+    assert abs(after - before) > 0.5, "the baselines are unchanged"
