@@ -1,11 +1,11 @@
 """State estimation from one sensor frame per tick: depth, vertical speed, attitude, pistons.
 
 - Depth is `(p - p_surface) / (rho * g)` with rho from WATER_DENSITY. The surface pressure is
-  the pressure at the first valid sample after boot, taken from a straight line fitted to the
-  valid samples of the first SURFACE_FIT_S (or up to arming, if that comes first): one Bar30
-  sample carries a few mm of noise and quantisation, the line's value at its start about a third
-  of that, and a vehicle already moving (a heavy one sinking from rest, a daemon restarted under
-  way) does not bias it as a mean would. It can be re-captured while at the surface, and is
+  the pressure at the first valid sample after boot, from a straight line fitted to the valid
+  samples of the first SURFACE_FIT_S (or up to arming, if that comes first): their mean while
+  the line is level within its noise (one Bar30 sample carries a few mm of noise and
+  quantisation, the mean of 26 a fifth of that), else the line's value at its start, so that a
+  vehicle already moving (a heavy one sinking, a daemon restarted under way) does not bias it. It can be re-captured while at the surface, and is
   fitted again from there while disarmed.
   A pressure sample is valid when the MCU reports no BARO_FAULT, it is finite, the depth it gives
   lies within the Bar30's span (-1 m .. 300 m), and it does not imply a vertical speed above
@@ -36,10 +36,10 @@ QUATERNION_NORM_TOLERANCE = 0.1
 PISTON_MEASURED_SPAN_MM: tuple[float, float] = (-5.0, 105.0)
 SURFACE_FIT_S = 0.5
 """How long after the first valid pressure sample the surface line is fitted, s."""
-SURFACE_FIT_TOLERANCE_PA = 300.0
-"""A sample further than this from the line so far (3 cm of water, about five times the noise of
-the difference between two Bar30 samples) ends the fit: the vehicle was moved in a way a line
-does not follow."""
+SURFACE_FIT_TOLERANCE_PA = 150.0
+"""A sample further than this from the line so far (1.5 cm of water, nearly four times the
+Bar30's noise) ends the fit: the vehicle was moved in a way a line does not follow. A fit ended
+early by noise alone has only fewer samples."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +105,8 @@ class SurfaceFit:
     Attributes:
         t0_s, p0_pa: the first sample's vehicle time (s) and pressure (Pa).
         samples: how many samples the fit holds.
-        sum_t, sum_tt, sum_p, sum_tp: the sums of the regression, s, s^2, Pa, Pa s.
+        sum_t, sum_tt, sum_p, sum_tp, sum_pp: the sums of the regression, s, s^2, Pa, Pa s,
+            Pa^2.
         closed: no further sample joins it.
     """
 
@@ -116,13 +117,25 @@ class SurfaceFit:
     sum_tt: float = 0.0
     sum_p: float = 0.0
     sum_tp: float = 0.0
-
+    sum_pp: float = 0.0
     closed: bool = False
 
     @property
     def pressure_pa(self) -> float:
-        """The line's value at the first sample: the surface reference, Pa."""
-        return self.p0_pa + self._line()[0]
+        """The surface reference, Pa: the samples' mean while the line is level within three
+        standard errors of its slope (a vehicle at rest: the mean has half the line's noise),
+        else the line's value at the first sample (a vehicle moving)."""
+        n = self.samples
+        stt = self.sum_tt - self.sum_t * self.sum_t / n
+        if n < 4 or stt <= 0.0:
+            return self.p0_pa + self.sum_p / n
+        intercept, slope = self._line()
+        stp = self.sum_tp - self.sum_t * self.sum_p / n
+        spp = self.sum_pp - self.sum_p * self.sum_p / n
+        residual_var = max(spp - slope * stp, 0.0) / (n - 2)
+        if slope * slope * stt <= 9.0 * residual_var:
+            return self.p0_pa + self.sum_p / n
+        return self.p0_pa + intercept
 
     def add(self, t_s: float, pressure_pa: float) -> SurfaceFit:
         """The fit after one more valid sample: with it, or closed (after the window, or off the
@@ -136,7 +149,8 @@ class SurfaceFit:
         if t > SURFACE_FIT_S or abs(p - expected) > SURFACE_FIT_TOLERANCE_PA:
             return dataclasses.replace(self, closed=True)
         return SurfaceFit(self.t0_s, self.p0_pa, self.samples + 1, self.sum_t + t,
-                          self.sum_tt + t * t, self.sum_p + p, self.sum_tp + t * p)
+                          self.sum_tt + t * t, self.sum_p + p, self.sum_tp + t * p,
+                          self.sum_pp + p * p)
 
     def _line(self) -> tuple[float, float]:
         """Intercept (Pa, relative to p0) and slope (Pa/s); level through p0 below 3 samples."""

@@ -50,17 +50,19 @@ def test_surface_pressure_captured_from_the_first_valid_frame() -> None:
 
 def test_surface_pressure_is_fitted_over_the_first_half_second() -> None:
     rng = np.random.default_rng(5)
-    errors = []
+    errors, samples = [], []
     for _ in range(200):
         noise_pa = rng.normal(0.0, 40.0, 100)  # the SITL's Bar30
         state = EstimatorState()
         for k, noise in enumerate(noise_pa):
             state = estimate_step(CONFIG, state, frame(k, pressure_pa=SURFACE_PA + float(noise)),
                                   None, False)
-        assert state.surface is not None
-        assert state.surface.samples == 26 and state.surface.closed  # 0 .. 0.5 s
+        assert state.surface is not None and state.surface.closed
+        samples.append(state.surface.samples)
         errors.append(state.surface_pressure_pa - SURFACE_PA)
-    assert float(np.std(errors)) < 40.0 / 2, "one sample alone has the Bar30's whole noise"
+    assert np.median(samples) == 26, "0 .. 0.5 s; a rare noisy sample ends a fit early"
+    # One sample alone is 40 Pa at 1 sigma (27 Pa of median error); the mean of 26, 8 Pa (5)
+    assert float(np.median(np.abs(errors))) < 8.0, "one sample alone has the Bar30's whole noise"
 
 
 def test_a_vehicle_moving_at_boot_has_its_zero_where_it_started() -> None:
@@ -71,7 +73,7 @@ def test_a_vehicle_moving_at_boot_has_its_zero_where_it_started() -> None:
 def test_a_vehicle_pushed_down_after_boot_ends_the_fit() -> None:
     state = _run([0.0] * 15 + [0.01 * k for k in range(1, 30)])  # pushed down at 0.5 m/s
     assert state.surface is not None and state.surface.closed and state.surface.samples < 20
-    assert abs(depth_from_pressure_m(state.surface_pressure_pa, SURFACE_PA, RHO)) < 0.01
+    assert abs(depth_from_pressure_m(state.surface_pressure_pa, SURFACE_PA, RHO)) < 0.004
 
 
 def test_the_fit_ends_when_told() -> None:
