@@ -5,8 +5,8 @@
   samples of the first SURFACE_FIT_S (or up to arming, if that comes first): their mean while
   the line is level within its noise (one Bar30 sample carries a few mm of noise and
   quantisation, the mean of 26 a fifth of that), else the line's value at its start, so that a
-  vehicle already moving (a heavy one sinking, a daemon restarted under way) does not bias it. It can be re-captured while at the surface, and is
-  fitted again from there while disarmed.
+  vehicle already moving (a heavy one sinking, a daemon restarted under way) does not bias it.
+  It can be re-captured while at the surface, and is fitted again from there while disarmed.
   A pressure sample is valid when the MCU reports no BARO_FAULT, it is finite, the depth it gives
   lies within the Bar30's span (-1 m .. 300 m), and it does not imply a vertical speed above
   FS_DEPTH_RATE since the last valid one (after twice FS_DEPTH_TIMEOUT without a valid sample,
