@@ -262,8 +262,8 @@ def end_surface_fit(state: EstimatorState) -> EstimatorState:
 
 
 def recapture_surface(state: EstimatorState, rho_kg_m3: float) -> EstimatorState:
-    """Take the latest valid pressure as the surface reference (depth becomes 0), and refine it by
-    the line through it and the next SURFACE_FIT_S of samples as at boot.
+    """Take the latest valid pressure as the surface reference (depth becomes 0), refined by the
+    next SURFACE_FIT_S of samples as at boot (the caller ends the fit when armed).
 
     Args:
         state: the current state; its latest frame must have had a valid depth.
