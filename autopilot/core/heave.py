@@ -363,8 +363,8 @@ class HeaveSettings:
         margin: share of the piston speed the reference may use (HV_MARGIN).
         observer_rad_s: observer bandwidth (HV_OBS_BW).
         feedback_rad_s: feedback bandwidth (HV_BW).
-        attitude_share: the least share of the piston speed roll and pitch get while the depth
-            wants all of it (HV_ATT_SHARE, `autopilot.core.rate_allocation`).
+        attitude_share: the least share of the piston speed roll and pitch get at the surface
+            while the depth wants all of it (HV_ATT_SHARE, `autopilot.core.rate_allocation`).
     """
 
     margin: float
