@@ -400,7 +400,7 @@ def controller_step(
                                                    v, strict=True)]
     stroke = np.array(allocation.allocate(wanted, weights))
     achieved = allocation.wrench(stroke)
-    blocked = _blocked(wanted, achieved.tolist(), allocation.authority_list)
+    blocked = blocked_axes(wanted, achieved.tolist(), allocation.authority_list)
     output = ControlOutput(
         stroke, (steps[0][0], steps[1][0], steps[2][0]), np.array(wanted), achieved, blocked
     )
@@ -450,14 +450,14 @@ def controller_bumpless(
     return ControllerState((pids[0], pids[1], pids[2]))
 
 
-def _blocked(
-    wanted: list[float], achieved: list[float], authority: list[float]
+def blocked_axes(
+    wanted: list[float], achieved: list[float], authority: list[float], margin_mm: float = 0.1
 ) -> tuple[int, int, int]:
     """+1/-1 per axis where the achieved wrench falls short of the wanted one by more than
-    the wrench of 0.1 mm of that axis' mixer column."""
+    the wrench of `margin_mm` of that axis' mixer column."""
     flags = [0, 0, 0]
     for axis, (w, a, auth) in enumerate(zip(wanted, achieved, authority, strict=True)):
         shortfall = w - a
-        if abs(shortfall) > 0.1 * auth:
+        if abs(shortfall) > margin_mm * auth:
             flags[axis] = 1 if shortfall > 0.0 else -1 if shortfall < 0.0 else 0
     return (flags[0], flags[1], flags[2])

@@ -161,8 +161,9 @@ SINKING_BELOW_M = 0.01
 """Deeper than this (m) below where it floats the floating vehicle has started to sink: the
 strokes are past neutral (the default vehicle floats with only its foam's top out, so its
 floating depth hardly changes until then; 1 cm is five times the filtered depth's noise).
-Measured from where it floats (`FLOAT_TIME_S`), not from the depth zero: the zero is one
-sample of the Bar30 at boot, off by up to a centimetre."""
+Measured from where it floats (`FLOAT_TIME_S`), not from the depth zero: the zero is fitted to
+the Bar30's first half second at boot (a few mm off), and where the vehicle floats changes as
+the strokes go in."""
 
 FLOAT_TIME_S = 5.0
 """Time constant (s) of the filtered depth the floating vehicle sits at while it waits to sink,
@@ -174,6 +175,15 @@ DESCENT_TIMEOUT_S = 3.0
 seemed to start was none (a noisy reading, or neutral further in than the sinking showed): the
 controller goes back to getting heavier, from where it floats now. A real one takes well under
 a second (about 20 mm/s at 1 cm)."""
+
+SURFACE_LEAD_MM = 5.0
+"""Getting heavier at the surface, the depth column asked for is this far (mm) beyond where the
+strokes are rather than at the stroke's end: the pistons run at full speed all the same (the
+command moves at their speed, `autopilot.core.rate_allocation`), and the allocation keeps the
+differential roll and pitch ask for, which strokes clamped at their end would lose. The
+floating attitude is the plant's trim moment against its righting moment much as it is
+submerged (the default vehicle floats with a few mm of foam out), and the pistons' differential
+moves it as it does submerged: 1.1 degree per mm of the pitch column."""
 
 CAPTURE = (0.003, 0.003, 0.005)
 """Within this of the goal in depth (m), speed (m/s) and acceleration (m/s^2) the reference
@@ -353,11 +363,14 @@ class HeaveSettings:
         margin: share of the piston speed the reference may use (HV_MARGIN).
         observer_rad_s: observer bandwidth (HV_OBS_BW).
         feedback_rad_s: feedback bandwidth (HV_BW).
+        attitude_share: the least share of the piston speed roll and pitch get at the surface
+            while the depth wants all of it (HV_ATT_SHARE, `autopilot.core.rate_allocation`).
     """
 
     margin: float
     observer_rad_s: float
     feedback_rad_s: float
+    attitude_share: float = 0.05
 
 
 @dataclass(frozen=True, slots=True)
@@ -452,7 +465,7 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
     corrects the neutral from there. Going back to neutral keeps a goal close under the surface
     from being overshot. A descent that gets no deeper than that within DESCENT_TIMEOUT_S was
     none: the controller gets heavier again. A vehicle that sinks past SURFACED_ABOVE_M before
-    it sank SINKING_BELOW_M below where it floated (a depth zero a centimetre off) starts from
+    it sank SINKING_BELOW_M below where it floated (a depth zero some mm off) starts from
     the neutral its sinking shows all the same.
 
     Args:
@@ -490,7 +503,8 @@ def heave_step(model: HeaveModel, settings: HeaveSettings, state: HeaveState, go
         waiting = HeaveState(Reference(depth_m, 0.0, 0.0),
                              ObserverState(depth_m, 0.0, observer.offset_n), True, descent,
                              float_m)
-        column = limit_mm if descent is None else descent.column_mm
+        heavier = min(force_n / model.authority_n_mm + SURFACE_LEAD_MM, limit_mm)
+        column = heavier if descent is None else descent.column_mm
         return HeaveTerms(0.0, 0.0, observer.offset_n, column), waiting
     reference = state.reference
     if state.at_surface and submerged:
