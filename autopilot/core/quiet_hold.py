@@ -10,21 +10,32 @@ policy owns the pistons, and the PIDs (or CTRL_TYPE 2) rest. Each tick:
    strokes, what makes the vehicle drift (M w' = F - D(w)). Under the PIDs it runs on every
    tick of a mode that hovers; under CTRL_TYPE 2, whose own observer estimates the same, it
    takes that estimate over as the hold begins and hands it back as the hold ends
-   (`take_over`, `heave.heave_resume`).
+   (`take_over`, `heave.heave_resume`). Its offset is uncertain by 5-20 mN (OBSERVER_SIGMA_N:
+   the Bar30's noise through the depth's second derivative and a 32 kg inertia, CTRL_TYPE 2's
+   faster estimate taken over), where the smallest step is 10 mN. So while the latch is closed
+   a least-squares fit of the heave equation to the depth since the pistons last moved
+   (`autopilot.core.buoyancy_fit`, at most the last 30-60 s) estimates the offset too, to 1-3
+   mN after 10 s, and F is the two weighed by their variances (`offset_n`), the fit counted
+   once it has FIT_MIN_S.
 2. Deadband with hysteresis on the depth error e and on where the vehicle will be one interval
    T = HOLD_INTERVAL from now if nothing changes, e + w T + F' T^2 / 2 with F' = (F - D(w)) / M
    (a step now is the last chance before T): a correction starts when either leaves
    +-HOLD_DBAND, and goes on until both are back within HOLD_HYST x HOLD_DBAND.
 3. While correcting, at most one step per HOLD_INTERVAL (the first OBSERVER_SETTLE_S after the
    hold began, or at once with an estimate taken over), unless the drift would take the depth
-   beyond BRAKE_SHARE of HOVER_BAND (where the hold would end and the controller take over)
-   before the next step is due. The step gives the constant acceleration a that puts the
-   vehicle, T from now, on a slow return to the target (its speed then -e_T / R with
-   R = RETURN_INTERVALS T, e_T its error then), and at least the
-   braking that stops a drift away from the target within BRAKE_SHARE of the room left to
-   HOVER_BAND: the net force for it is F* = M a + D(w), and the step is F* - F as mm of the
-   depth column, at most HOLD_STEP_MAX, and at least the smallest step there is when the depth
-   is outside the deadband and the step takes it back.
+   beyond LIMIT_SHARE of HOVER_BAND before the next step is due. The step gives the constant
+   acceleration a that puts the vehicle, T from now, on a slow return to the target (its speed
+   then -e_T / R with R = RETURN_INTERVALS T, e_T its error then), and at least the braking
+   that stops a drift away from the target before LIMIT_SHARE of HOVER_BAND: the net force
+   for it is F* = M a + D(w), and the step is F* - F as mm of the depth column, at most
+   HOLD_STEP_MAX.
+4. Off the target (beyond HOLD_HYST x HOLD_DBAND) the measured drift, not F, says which way a
+   step may go (`directed`): no step away from the target (one braking a return) until the
+   vehicle is seen coming back, its error RETURN_SEEN_M smaller than the furthest it went since
+   the last step and still shrinking, or moving back faster than RETURN_RATE_M_S; outside the
+   deadband a step that does not brake a return goes towards the target by at least the
+   smallest step there is. F, within its error, may say "it is about to come back" while it
+   is not, and the step it sizes would push the vehicle further out.
 
 The vehicle drifts freely between steps (M = 32 kg against a linear damping of M / 20 s: a
 5 mm/s drift coasts 10 cm), so the step brakes the drift as well as cancelling the buoyancy
@@ -45,21 +56,47 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from autopilot.core.buoyancy_fit import RollingBuoyancyFit
 from autopilot.core.heave import HeaveModel, ObserverState, observer_step
 
 OBSERVER_RAD_S = 0.4
 """Bandwidth of the hold's observer (rad/s): slow, since the buoyancy error changes only with
 the strokes, which it measures, and the Bar30's 2 mm of noise must not become buoyancy steps."""
+OBSERVER_SIGMA_N = 0.01
+"""The observer's buoyancy offset is taken to be this uncertain (N, one sigma) where it is
+weighed against the fit's."""
+FIT_MIN_S = 5.0
+"""The fit (`RollingBuoyancyFit`) counts once its window is this long (s): over a shorter one
+its residuals understate its error (the pistons' last move, the plant's pitch and heave
+coupling) and it is tens of mN off where it says a few."""
+FIT_SPAN_S = 60.0
+"""The fit's window: the last 30 to 60 s (`RollingBuoyancyFit`)."""
+RETURN_RATE_M_S = 0.0005
+"""Or seen coming back at this speed (m/s; the observer's speed is good to about 0.2 mm/s)."""
 OBSERVER_SETTLE_S = 5.0
 """The first step of a hold comes no sooner than this after it began (s), unless early."""
 EARLY_AFTER_S = 3.0
 """From this long after the hold began or the last step (s; the pistons have moved and the
 observer has seen it), a step comes early when the drift would otherwise take the depth beyond
-BRAKE_SHARE of HOVER_BAND before the next step is due."""
+LIMIT_SHARE of HOVER_BAND before the next step is due."""
 RETURN_INTERVALS = 3.0
 """A correction aims to bring the depth back to the target over this many intervals."""
-BRAKE_SHARE = 0.7
-"""A drift away from the target is stopped within this share of the room left to HOVER_BAND."""
+LIMIT_SHARE = 0.5
+"""The hold keeps its estimate of the depth within this share of HOVER_BAND: a drift away from
+the target is stopped before it, and a step comes early when the drift would pass it before the
+next step is due. The other half of the band is for what the estimate does not see: the depth's
+zero (fitted over the first half second; as one sample it was 6 mm off at one sigma on the
+campaigns' plants), a braking that falls short by the buoyancy estimate's error, the drift
+while the pistons move."""
+BRAKE_ROOM_SHARE = 0.2
+"""A braking is never sized for less room than this share of HOVER_BAND (6 mm of the default
+3 cm), even at or past the limit: a harder one would stop the drift in a second or two, faster
+than the pistons move and the observer follows, and its error would start a drift the other way
+as fast (the vehicle coasts), the next braking harder still."""
+RETURN_SEEN_M = 0.002
+"""The vehicle is seen coming back once its depth error has shrunk by this much (m, the Bar30
+resolves about 2 mm) from the furthest it went since the last step, and it is still moving
+back."""
 MIN_STEP_MM = 0.4
 """No piston moves by less than this (mm; the RC board's deadband is 0.3 mm)."""
 
@@ -130,13 +167,28 @@ def step_for(model: HeaveModel, error_m: float, rate_m_s: float, buoyancy_error_
     t = settings.interval_s
     r = RETURN_INTERVALS * t
     accel = -(rate_m_s + (error_m + rate_m_s * t) / r) / (t + t * t / (2.0 * r))
-    if error_m * rate_m_s > 0.0:  # drifting away: stop within the room left
-        room = max(BRAKE_SHARE * (release_m - abs(error_m)), 1e-3)
+    if error_m * rate_m_s > 0.0:  # drifting away: stop before LIMIT_SHARE of the band
+        room = max(LIMIT_SHARE * release_m - abs(error_m), BRAKE_ROOM_SHARE * release_m)
         brake = rate_m_s * rate_m_s / (2.0 * room)
         accel = math.copysign(max(abs(accel), brake), -rate_m_s)
     force_n = model.mass_kg * accel + model.drag_n(rate_m_s)
     step = (force_n - buoyancy_error_n) / model.authority_n_mm
     return max(-settings.step_max_mm, min(settings.step_max_mm, step))
+
+
+def directed(step_mm: float, error_m: float, returning: bool, inner_m: float, outer_m: float,
+             least_mm: float) -> float:
+    """A step (mm of the depth column, positive down) with the direction the measured drift
+    gives it (the module docstring, 4): off the target (beyond `inner_m`) no step away from it
+    unless the vehicle is seen `returning`; outside the deadband (`outer_m`) a step that is not
+    one braking a return goes towards the target by at least `least_mm`."""
+    sense = math.copysign(1.0, error_m)  # a step of -sense goes towards the target
+    towards = -step_mm * sense
+    if abs(error_m) > inner_m and not returning:
+        towards = max(towards, 0.0)
+    if abs(error_m) > outer_m and towards >= 0.0:
+        towards = max(towards, least_mm)
+    return -sense * towards
 
 
 def distribute(step_mm: float, column: NDArray[np.float64], first: int) -> NDArray[np.float64]:
@@ -173,6 +225,8 @@ class QuietHold:
         self._since_s: float | None = None
         self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s: float | None = None
+        self._furthest_m = 0.0
+        self._fit = RollingBuoyancyFit(FIT_SPAN_S)
         self._correcting = False
         self._next_piston = 0
         self.stepped = False
@@ -209,6 +263,7 @@ class QuietHold:
         self._since_s = None
         self._settle_s = OBSERVER_SETTLE_S
         self._last_step_s = None
+        self._furthest_m = 0.0
         self._correcting = False
         self.stepped = False
         self.last = None
@@ -230,6 +285,20 @@ class QuietHold:
         else:
             self._observer = observer_step(model, self._observer, depth_m, force_n,
                                            OBSERVER_RAD_S, dt_s)
+        if self._since_s is not None:
+            self._fit.add(model, depth_m, self._observer.rate_m_s, force_n, dt_s)
+
+    def offset_n(self) -> float:
+        """The buoyancy offset the hold steps from (N, down): the observer's and the fit's,
+        weighed by their variances (the fit counted once its window has FIT_MIN_S)."""
+        assert self._observer is not None
+        observed = self._observer.offset_n
+        fitted = self._fit.offset()
+        if fitted is None or self._fit.window_s < FIT_MIN_S:
+            return observed
+        offset, sigma = fitted
+        weight = OBSERVER_SIGMA_N ** 2 / (OBSERVER_SIGMA_N ** 2 + sigma ** 2)
+        return weight * offset + (1.0 - weight) * observed
 
     def step(self, settings: QuietHoldSettings, column: NDArray[np.float64], target_m: float,
              release_m: float, now_s: float) -> NDArray[np.float64]:
@@ -247,8 +316,13 @@ class QuietHold:
         assert observed is not None and model is not None, "observe() comes first"
         if self._since_s is None:
             self._since_s = now_s
+            self._fit.restart()
         error = observed.depth_m - target_m
-        buoyancy = self._force_n + observed.offset_n
+        self._furthest_m = max(self._furthest_m, abs(error))
+        buoyancy = self._force_n + self.offset_n()
+        returning = (error * observed.rate_m_s < 0.0
+                     and (abs(error) < self._furthest_m - RETURN_SEEN_M
+                          or abs(observed.rate_m_s) > RETURN_RATE_M_S))
         predicted = predicted_error_m(model, error, observed.rate_m_s, buoyancy,
                                       settings.interval_s)
         outer = settings.deadband_m
@@ -265,19 +339,20 @@ class QuietHold:
         settled_s = self._since_s if self._last_step_s is None else self._last_step_s
         if not due and now_s - settled_s >= EARLY_AFTER_S:
             ahead = predicted_error_m(model, error, observed.rate_m_s, buoyancy, next_s - now_s)
-            due = abs(ahead) > BRAKE_SHARE * release_m  # it would leave the hold before then
+            due = abs(ahead) > LIMIT_SHARE * release_m  # past the limit before then
         step = 0.0
         moves = np.zeros(len(column))
         if self._correcting and due:
             wanted = step_for(model, error, observed.rate_m_s, buoyancy, settings, release_m)
-            if abs(error) > outer and wanted * error < 0.0:  # outside: at least the least step
-                wanted = math.copysign(max(abs(wanted), MIN_STEP_MM / len(column)), wanted)
+            wanted = directed(wanted, error, returning, inner, outer, MIN_STEP_MM / len(column))
             moves = distribute(wanted, column, self._next_piston)
             moved = int(np.count_nonzero(moves))
             if moved:
                 step = wanted
                 self._next_piston = (self._next_piston + moved) % len(column)
                 self._last_step_s = now_s
+                self._furthest_m = abs(error)
+                self._fit.restart()
                 self.stepped = True
         self.last = HoldEstimate(error, observed.rate_m_s, buoyancy, self._correcting, step)
         return moves
