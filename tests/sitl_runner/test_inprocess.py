@@ -106,12 +106,12 @@ def test_fixes_join_the_same_tick_in_every_pty_run_and_in_process(
     # ground station's hold: the daemon reads them before the next frame in every run.
     options = ("--duration", "4", "--seed", "7", "--arm", "--mode", "ALT_HOLD",
                "--target-depth", "0.3", "--fixes", "apriltag")
-    _pty(tmp_path / "a", *options)
-    _pty(tmp_path / "b", *options)
+    summaries = [_pty(tmp_path / "a", *options), _pty(tmp_path / "b", *options)]
     _in_process(tmp_path / "in", capsys, *options)
     first = _files(tmp_path / "a")
-    assert first == _files(tmp_path / "b")
-    assert first == _files(tmp_path / "in")
+    # When they differ, the runners' summaries say whether a lockstep guard or gate expired.
+    assert first == _files(tmp_path / "b"), summaries
+    assert first == _files(tmp_path / "in"), summaries[0]
     (ticklog,) = sorted((tmp_path / "in" / "logs").rglob("log.bin"))
     fixed = read_binlog(ticklog).column("est_fixed")
     assert fixed[-1] == 1.0  # the fixes were fused, so they could have differed
