@@ -13,7 +13,10 @@ was built for (CTRL_TYPE) and whether it must restart. A restart (every change i
 mode, every arm, a change of CTRL_TYPE, a gap between frames longer than MAX_CONTROL_DT_S) puts the
 set points on the measured state and initialises the PIDs from where the pistons are, so that
 control takes over without a jump (bumpless transfer). The PIDs and the allocation themselves are
-`autopilot.core.control`; the set points `autopilot.core.setpoints`.
+`autopilot.core.control`; the set points `autopilot.core.setpoints`. With CTRL_TYPE 2 the command
+shares the pistons' speed between depth and attitude at the surface
+(`autopilot.core.rate_allocation`), and under the water the roll and pitch integrators wait for
+the pistons to deliver what they asked for (TRAVEL_MARGIN_MM).
 """
 
 from __future__ import annotations
