@@ -27,6 +27,7 @@ import numpy as np
 
 from autopilot.core.actuation import Actuation, Pilot
 from autopilot.core.control import (
+    Allocation,
     ControllerState,
     ControlOutput,
     FloatArray,
@@ -155,13 +156,16 @@ class ClosedLoop:
             output = dataclasses.replace(output, heave=self.heave_terms)
         if kind is ControllerType.CASCADE:
             if _submerged(estimate):
-                self._hold_integrators_while_travelling(settings, estimate, actuation, output)
+                self._hold_integrators_while_travelling(estimate, rho, allocation, actuation,
+                                                        output)
             else:
-                output = self._share_speed(settings, estimate, dt_s, actuation, output)
+                output = self._share_speed(settings, estimate, dt_s, allocation, actuation,
+                                           output)
         return output
 
     def _share_speed(self, settings: Settings, estimate: Estimate, dt_s: float,
-                     actuation: Actuation, output: ControlOutput) -> ControlOutput:
+                     allocation: Allocation, actuation: Actuation,
+                     output: ControlOutput) -> ControlOutput:
         """CTRL_TYPE 2 at the surface: the command moved at the pistons' speed, shared between
         depth and attitude (`autopilot.core.rate_allocation`); the PIDs' anti-windup from what
         it delivers."""
@@ -169,7 +173,6 @@ class ClosedLoop:
         if previous is None:
             return output
         rho = settings.water_density_kg_m3
-        allocation = actuation.allocation(rho)
         command = shared_command(
             previous, actuation.known_mm(estimate, rho), output.stroke_mm, allocation.mixer[:, 0],
             piston_speed(self._vehicle, rho, estimate.depth_m), settings.heave.attitude_share,
@@ -181,14 +184,13 @@ class ClosedLoop:
         return dataclasses.replace(output, stroke_mm=command, wrench_achieved=achieved,
                                    blocked=blocked)
 
-    def _hold_integrators_while_travelling(self, settings: Settings, estimate: Estimate,
-                                           actuation: Actuation, output: ControlOutput) -> None:
+    def _hold_integrators_while_travelling(self, estimate: Estimate, rho: float,
+                                           allocation: Allocation, actuation: Actuation,
+                                           output: ControlOutput) -> None:
         """CTRL_TYPE 2 under the water: roll and pitch do not integrate towards a moment the
         pistons have not delivered yet (anti-windup on the pistons' speed). The RC boards run
         each piston at full speed to its target, so while the depth drives all four the
         differential arrives late, and an integrator that grew meanwhile would deliver it twice."""
-        rho = settings.water_density_kg_m3
-        allocation = actuation.allocation(rho)
         delivered = allocation.wrench(actuation.known_mm(estimate, rho))
         lagging = blocked_axes(output.wrench_wanted.tolist(), delivered.tolist(),
                                allocation.authority_list, TRAVEL_MARGIN_MM)
