@@ -62,13 +62,19 @@ class HeaveModel:
         return self.linear_n_s_m + 2.0 * self.quadratic_kg_m * abs(w_m_s)
 
 
+def extending_speed_mm_s(vehicle: VehicleModel, rho_kg_m3: float, depth_m: float) -> float:
+    """The pistons' speed extending against the water's load at this depth, as the vehicle file
+    has it (mm/s, at least 0.1)."""
+    load_n = water_load_n(vehicle.pistons[0], rho_kg_m3, depth_m)
+    return max(speed_mm_s(vehicle.actuator, load_n, extending=True), 0.1)
+
+
 def heave_model(vehicle: VehicleModel, authority_n_mm: float, rho_kg_m3: float,
                 depth_m: float) -> HeaveModel:
     """The heave axis from the vehicle file: the parts' mass plus [heave]'s added mass and
     drag, the allocation's buoyancy per mm, and the pistons' speed against the water's load
     at this depth (extending, the slower way; retracting runs at the no-load speed)."""
-    load_n = water_load_n(vehicle.pistons[0], rho_kg_m3, depth_m)
-    speed = max(speed_mm_s(vehicle.actuator, load_n, extending=True), 0.1)
+    speed = extending_speed_mm_s(vehicle, rho_kg_m3, depth_m)
     heave = vehicle.heave
     return HeaveModel(total_mass_kg(vehicle) + heave.added_mass_kg, heave.linear_n_s_m,
                       heave.quadratic_kg_m, authority_n_mm, speed)

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot.core.control import FloatArray
+from autopilot.core.heave import extending_speed_mm_s
 from autopilot.model.piston_power import speed_mm_s, water_load_n
 from autopilot.model.vehicle import VehicleModel
 
@@ -64,7 +65,7 @@ def piston_speed(vehicle: VehicleModel, rho_kg_m3: float, depth_m: float) -> Pis
     """The pistons' speed at this depth as the vehicle file has it: extending against the
     water's load (at least 0.1 mm/s), retracting at the no-load speed."""
     load_n = water_load_n(vehicle.pistons[0], rho_kg_m3, depth_m)
-    return PistonSpeed(max(speed_mm_s(vehicle.actuator, load_n, extending=True), 0.1),
+    return PistonSpeed(extending_speed_mm_s(vehicle, rho_kg_m3, depth_m),
                        speed_mm_s(vehicle.actuator, load_n, extending=False))
 
 
