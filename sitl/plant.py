@@ -29,7 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from autopilot.model.hydrostatics import FRESH_WATER_KG_M3, GRAVITY_M_S2, restoring_wrench
+from autopilot.model.hydrostatics import (
+    FRESH_WATER_KG_M3,
+    GRAVITY_M_S2,
+    down_in_body,
+    restoring_wrench,
+)
 from autopilot.model.mass import centre_of_mass_m, inertia_about_com_kg_m2, total_mass_kg
 from autopilot.model.vehicle import Part, PistonSpec, VehicleModel
 from sitl.dynamics import FloorContact, RigidBody, rigid_body_mass_matrix
@@ -364,9 +369,7 @@ class Plant:
         of its pistons at full stroke (the points the dynamics test against the surface) below
         it. Until then part of it is out, and its attitude is the floating one."""
         _, _, depth, roll, pitch, _ = state.eta
-        cp = math.cos(pitch)
-        down = np.array([-math.sin(pitch), cp * math.sin(roll), cp * math.cos(roll)])
-        return depth + float(np.min(self._contact_m @ down)) > 0.0
+        return depth + float(np.min(self._contact_m @ down_in_body(roll, pitch))) > 0.0
 
     def floating_depth_m(self, pistons_mm: Sequence[float]) -> float:
         """Depth of the body origin (m) where the vehicle floats at rest with these strokes
