@@ -39,9 +39,12 @@ MCU's watchdog surfacing the vehicle; the death is reported and the run fails. `
 puts the real firmware core (sitl.firmware_mcu) in the emulator's place. The record (truth file,
 figures) ends there; the daemon is sent SIGTERM and awaited. In real time the MCU goes on
 ticking meanwhile, since the daemon answers a last frame with HOLD. In lockstep the run ends
-with the last frame answered: the pty is closed with the SIGTERM (the daemon, whose serial link
-is then down, sends no HOLD), so that the daemon's tick log ends at the same tick as the truth
-file in every run. Files are closed; the exit status is 0 unless something failed.
+with the last frame answered and no frame follows: the daemon waits its HOLD_WAIT_S (0.5 s)
+for one, sends no HOLD and exits, and only then is the pty closed, so that the daemon's tick
+log ends at the same tick as the truth file in every run. (Closing the pty with the SIGTERM
+raced it: a daemon that saw the pty's end of file before the signal logged "MCU serial lost"
+in its tick log, one run in a few dozen on a loaded machine.) Files are closed; the exit status
+is 0 unless something failed.
 """
 
 from __future__ import annotations
@@ -408,7 +411,7 @@ class Runner:
             sim.stop_recording()
             lockstep_end = config.speedup is None and self._pty is not None
             if self._process is not None:
-                await self._stop_daemon(self._process, close_pty=lockstep_end)
+                await self._stop_daemon(self._process)
             elif lockstep_end and self._pty is not None:
                 self._pty.close()
             for task in work:
@@ -650,15 +653,14 @@ class Runner:
         self._say(f"sitl: {death} at t={sim.t_s:.2f} s; the plant and the MCU run on to "
                   f"t={self._config.duration_s:g} s")
 
-    async def _stop_daemon(self, process: asyncio.subprocess.Process, close_pty: bool) -> None:
-        """SIGTERM, then wait for the exit while the ticks go on in real time (the daemon
-        answers a last frame with HOLD before it exits), or with the pty closed (`close_pty`,
-        lockstep: no frame follows the last one answered); kill it after STOP_TIMEOUT_S."""
+    async def _stop_daemon(self, process: asyncio.subprocess.Process) -> None:
+        """SIGTERM, then wait for the exit with the pty open, while the ticks go on in real
+        time (the daemon answers a last frame with HOLD before it exits) or not at all in
+        lockstep (no frame follows the last one answered: the daemon's wait for one ends);
+        kill it after STOP_TIMEOUT_S."""
         if process.returncode is not None:
             return
         process.send_signal(signal.SIGTERM)
-        if close_pty and self._pty is not None:
-            self._pty.close()
         try:
             status = await asyncio.wait_for(process.wait(), STOP_TIMEOUT_S)
         except TimeoutError:
