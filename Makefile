@@ -31,10 +31,14 @@ typecheck: $(VENV)/.installed-test
 # which would take the whole pytest process with it: its suite runs in a process of its own, run
 # once more only when that process was killed by a signal (a failed assertion is a failure).
 MAVSDK_SUITE := tests/clients/test_mavsdk.py
+# The suite runs on one pytest-xdist worker a core (at most 4), each test file on one worker (the
+# flights a file's tests share are flown once); PYTEST_WORKERS=0 runs it in this process.
+PYTEST_WORKERS ?= auto
 
 pytest: $(VENV)/.installed-test
 ifeq ($(PYTEST_ARGS),)
-	$(BIN)/python -m pytest --durations=25 --ignore=$(MAVSDK_SUITE)
+	$(BIN)/python -m pytest --durations=25 --ignore=$(MAVSDK_SUITE) \
+	  --numprocesses=$(PYTEST_WORKERS) --maxprocesses=4 --dist=loadfile
 	$(BIN)/python -m pytest $(MAVSDK_SUITE) || { status=$$?; test $$status -gt 128 && \
 	  echo "MAVSDK suite killed by signal $$((status - 128)): running it once more" && \
 	  $(BIN)/python -m pytest $(MAVSDK_SUITE); }
