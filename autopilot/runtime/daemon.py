@@ -372,7 +372,7 @@ class Daemon:
     def _on_serial_state(self, connected: bool) -> None:
         """The serial device went away (USB unplugged: it is reopened by path as soon as it is
         back) or came back; both are logged and told to the operator. While stopping, a lost
-        port ends the wait to answer a frame with HOLD (SITL's lockstep closes its pty)."""
+        port ends the wait to answer a frame with HOLD."""
         device = self._config.serial.device
         if not connected:
             if self._hold_requested:
