@@ -65,6 +65,13 @@ def test_alt_hold_in_process_writes_the_pty_lockstep_files_byte_for_byte(
     assert "in-process lockstep: 400 ticks in" in out
     truth, ticks = _files(tmp_path / "in")
     assert (truth, ticks) == _files(tmp_path / "pty")
+    # The pty stayed open until the daemon had exited: its wait for a frame to answer with HOLD
+    # ran out, and it never took the end of the run for a lost serial port (which it would log,
+    # in its tick log too, had the pty closed under it).
+    (daemon_log,) = (tmp_path / "pty" / "logs").rglob("daemon.log")
+    said = daemon_log.read_text()
+    assert "no sensor frame within 500 ms: HOLD not sent" in said
+    assert "lost; reopening" not in said
     # ... and the vehicle did something that could have differed: armed, pistons moving.
     last = truth.decode().strip().splitlines()[-1].split(",")
     assert any(abs(float(mm) - 50.0) > 0.5 for mm in last[-4:])
