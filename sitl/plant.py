@@ -219,6 +219,7 @@ class Plant:
         )
         floor = None if config.floor_depth_m is None else FloorContact(config.floor_depth_m)
         self._contact_m = _contact_points(self.model)
+        self._contact_m.setflags(write=False)
         self._body = RigidBody(
             rigid_mass=self.rigid_mass,
             added_mass=self.coefficients.added_mass,
@@ -379,7 +380,7 @@ class Plant:
 
     def _floating(self, strokes: Four, roll: float, pitch: float) -> tuple[float, float, float]:
         """Depth, roll and pitch (m, rad) where the vehicle floats at rest."""
-        top = -float(np.min(_contact_points(self.model) @ np.array([0.0, 0.0, 1.0])))
+        top = -float(np.min(self._contact_m @ np.array([0.0, 0.0, 1.0])))
         for _ in range(8):
             depth = self._float_depth(strokes, roll, pitch, top)
             roll, pitch = self._float_attitude(strokes, depth, roll, pitch)
